@@ -16,7 +16,7 @@ from taichi_sph.diagnostics import coefficients, summarise_forces
 from taichi_sph.scene import Scene
 from taichi_sph.state import FLUID
 
-from .outputs import write_forces_csv, write_json
+from .outputs import write_forces_csv, write_json, write_npz
 
 
 CHECK_EVERY_STEPS = 100   # the run is advanced in chunks of this many steps, checked after each
@@ -87,6 +87,9 @@ def run_headless(scene: Scene, out: Path | None, arch: str, stream=sys.stderr) -
         history = sim.force_history()
         c = coefficients(history, scene.fluid.rho0, scene.u_ref, scene.l_ref)
         write_forces_csv(out / "forces.csv", history["time"], history["fx"], history["fy"], c["cd"], c["cl"])
+        snap = sim.snapshot()
+        write_npz(out / "final_state.npz", {"x": snap["x"], "v": snap["v"], "rho": snap["rho"],
+                                            "kind": snap["kind"], "time": np.float64(sim.time)})
         write_json(out / "summary.json", summary)
     return summary
 
@@ -111,6 +114,7 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
         "setup_time_s": setup_s,
         "particle_steps_per_second": sim.particle_steps / wall_s if wall_s > 0 else None,
         "arch": arch,
+        "active_terms": sim.active_terms(),
         "derived": {"h": scene.h, "c0": scene.c0, "nu": scene.viscosity, "re": scene.reynolds,
                     "alpha": scene.alpha, "boundary_K": scene.boundary_K, "mass": scene.fluid.rho0 * scene.dp**2},
         "scene": scene.to_dict(),

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .equation_of_state import tait_density_np
 from .scene import Scene
 from .state import BODY, FLUID, INFLOW, WALL
 
@@ -21,6 +22,7 @@ class Layout:
     x: np.ndarray          # (n, 2) positions
     v: np.ndarray          # (n, 2) velocities
     kind: np.ndarray       # (n,) particle kinds
+    rho: np.ndarray        # (n,) densities
     box_lo: tuple          # neighbour-grid box
     box_hi: tuple
 
@@ -36,6 +38,22 @@ def inflow_speed(scene: Scene, y: np.ndarray) -> np.ndarray:
         w = scene.domain.width
         return 6.0 * u * y * (w - y) / w**2
     return np.full_like(y, u, dtype=float)
+
+
+def taylor_green(x: np.ndarray, t: float, amplitude: float, length: float, nu: float):
+    """Taylor-Green vortex in a periodic square of side L (Taylor & Green 1937):
+
+        u = -U cos(k x) sin(k y) e^(-2 nu k^2 t),   v = U sin(k x) cos(k y) e^(-2 nu k^2 t),
+        p = -rho0 U^2 / 4 (cos 2kx + cos 2ky) e^(-4 nu k^2 t),   k = 2 pi / L,
+
+    so the velocity decays as e^(-8 pi^2 nu t / L^2). Returns (velocity (n, 2), p / rho0 (n,)).
+    """
+    k = 2.0 * math.pi / length
+    decay = math.exp(-2.0 * nu * k * k * t)
+    kx, ky = k * x[:, 0], k * x[:, 1]
+    v = amplitude * decay * np.stack([-np.cos(kx) * np.sin(ky), np.sin(kx) * np.cos(ky)], axis=1)
+    p_over_rho = -0.25 * amplitude**2 * decay**2 * (np.cos(2 * kx) + np.cos(2 * ky))
+    return v, p_over_rho
 
 
 def body_surface(scene: Scene) -> np.ndarray:
@@ -110,7 +128,13 @@ def build_layout(scene: Scene) -> Layout:
         box_lo_y, box_hi_y = 0.0, d.width
     else:
         box_lo_y, box_hi_y = -margin, d.width + margin
-    return Layout(x=np.concatenate(parts_x), v=np.concatenate(parts_v), kind=np.concatenate(parts_k),
+    x, v, kind = np.concatenate(parts_x), np.concatenate(parts_v), np.concatenate(parts_k)
+    rho = np.full(len(x), scene.fluid.rho0)
+    if scene.start.initial_flow == "taylor_green":
+        # the exact velocity and, through the inverse Tait law, the exact pressure at t = 0
+        v, p_over_rho = taylor_green(x, 0.0, scene.u_ref, d.length, scene.viscosity)
+        rho = tait_density_np(scene.fluid.rho0 * p_over_rho, scene.fluid.rho0, scene.c0, scene.fluid.gamma)
+    return Layout(x=x, v=v, kind=kind, rho=rho,
                   box_lo=(box_lo_x, box_lo_y), box_hi=(box_hi_x, box_hi_y))
 
 

@@ -52,6 +52,7 @@ class PaperScheme:
         self.mass_factor = float(2.0 * self.mass_b / (self.mass + self.mass_b))
         self.xsph_eps = float(s.xsph_eps)
         self.xsph_continuity = bool(s.xsph_continuity)
+        self.shepard_every = int(s.shepard_every)
         self.body_force = ti.math.vec2(s.body_force_x, s.body_force_y)
         self.has_boundary = has_walls or has_body
         self.has_body = has_body
@@ -65,9 +66,28 @@ class PaperScheme:
             self.open_w = ti.field(ti.f32, shape=cap)
             self.open_v = ti.Vector.field(2, ti.f32, shape=cap)
             self.open_rho = ti.field(ti.f32, shape=cap)
-        # force on the body from each fluid particle, split into repulsive (pressure) and viscous
-        self.body_force_p = ti.Vector.field(2, ti.f32, shape=cap)
-        self.body_force_v = ti.Vector.field(2, ti.f32, shape=cap)
+        if self.has_body:   # force on the body from each fluid particle, repulsive and viscous parts
+            self.body_force_p = ti.Vector.field(2, ti.f32, shape=cap)
+            self.body_force_v = ti.Vector.field(2, ti.f32, shape=cap)
+
+    def active_terms(self) -> list[str]:
+        """Names of the terms this scene compiled in (the rest are absent from the kernels)."""
+        terms = ["continuity", "tait_eos", "pressure", "artificial_viscosity", "xsph", "verlet"]
+        if self.tensile != "off":
+            terms.append(f"tensile_correction({self.tensile})")
+        if self.shepard_every > 0:
+            terms.append("shepard_filter")
+        if self.has_boundary:
+            terms.append("boundary_repulsion")
+            if self.has_body or self.wall_no_slip:
+                terms.append("boundary_viscosity")
+        if self.has_body:
+            terms.append("body_force_reduction")
+        if self.has_inflow:
+            terms += ["inflow_buffer", "outflow_buffer"]
+        if self.body_force[0] != 0.0 or self.body_force[1] != 0.0:
+            terms.append("body_force")
+        return terms
 
     # ---- equation of state -----------------------------------------------------------------
     @ti.kernel
@@ -102,14 +122,16 @@ class PaperScheme:
                 self.state.acc[i] = acc.dvdt + self.body_force
                 self.state.drho[i] = acc.drho
                 self.state.xsph[i] = acc.xsph
-                self.body_force_p[i] = acc.f_p
-                self.body_force_v[i] = acc.f_v
+                if ti.static(self.has_body):
+                    self.body_force_p[i] = acc.f_p
+                    self.body_force_v[i] = acc.f_v
             else:
                 self.state.acc[i] = zero
                 self.state.drho[i] = 0.0
                 self.state.xsph[i] = zero
-                self.body_force_p[i] = zero
-                self.body_force_v[i] = zero
+                if ti.static(self.has_body):
+                    self.body_force_p[i] = zero
+                    self.body_force_v[i] = zero
                 if ti.static(self.has_inflow):
                     if p.kind[i] == OUTFLOW or p.kind[i] == INFLOW:
                         out = ti.Struct(w=0.0, wv=zero, wrho=0.0)

@@ -82,6 +82,7 @@ class Start:
     damping_steps: int = 2500    # velocity-damping steps before the inflow starts
     ramp_steps: int = 15000      # steps over which the inflow speed rises from 0 to U
     ramp_shape: str = "cosine"   # "cosine" (1 - cos) / 2 or "linear"
+    initial_flow: str = "rest"   # "rest" or "taylor_green" (periodic square box, amplitude inflow.velocity)
 
 
 @dataclass(frozen=True)
@@ -197,6 +198,7 @@ CHOICES = {
     "sph.tensile": ("paper", "monaghan2000", "off"),
     "sph.viscosity_pairs": ("approaching", "all"),
     "start.ramp_shape": ("cosine", "linear"),
+    "start.initial_flow": ("rest", "taylor_green"),
 }
 
 # (lower, upper, lower_inclusive) for every numeric key; None = unbounded
@@ -349,6 +351,13 @@ def check_consistency(scene: Scene) -> None:
         raise SceneError("inflow.profile: a periodic_x domain has no inflow; set inflow.profile=none")
     if scene.inflow.profile == "parabolic" and d.side_walls == "periodic":
         raise SceneError("inflow.profile: parabolic needs side walls (domain.side_walls is periodic)")
+    if scene.start.initial_flow == "taylor_green":
+        if scene.has_walls or not d.periodic_x or scene.has_body:
+            raise SceneError("start.initial_flow: taylor_green needs a fully periodic box with no body "
+                             "(domain.periodic_x=true, domain.side_walls=periodic, body.shape=none)")
+        if abs(d.length - d.width) > 1e-9 * d.length:
+            raise SceneError(f"start.initial_flow: taylor_green needs a square box "
+                             f"(domain.length {d.length} != domain.width {d.width})")
     dt_cfl = scene.h / (2.0 * scene.c0)
     dt_visc = 0.125 * scene.h ** 2 / scene.viscosity
     dt = scene.time_step

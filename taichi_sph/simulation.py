@@ -29,8 +29,7 @@ class Simulation:
         layout = build_layout(scene)
         self.layout = layout
         self.state = ParticleState(estimate_capacity(scene, layout))
-        rho = np.full(len(layout.x), scene.fluid.rho0)
-        self.state.load(layout.x, layout.v, rho, layout.kind)
+        self.state.load(layout.x, layout.v, layout.rho, layout.kind)
         periodic = (scene.domain.periodic_x, scene.domain.side_walls == "periodic")
         self.grid = CellGrid(layout.box_lo, layout.box_hi, 2.0 * scene.h, self.state.capacity,
                              periodic=periodic, deterministic=deterministic)
@@ -109,6 +108,9 @@ class Simulation:
                 "fx_pressure": data[:, 0], "fy_pressure": data[:, 1],
                 "fx_viscous": data[:, 2], "fy_viscous": data[:, 3],
                 "fx": data[:, 0] + data[:, 2], "fy": data[:, 1] + data[:, 3]}
+
+    def active_terms(self) -> list[str]:
+        return self.scheme.active_terms()
 
     def snapshot(self) -> dict[str, np.ndarray]:
         return self.state.snapshot()

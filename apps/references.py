@@ -1,0 +1,38 @@
+"""Reference values the validation compares with, each with its source and its confinement.
+
+Nothing here is a result of this project: these are published or externally computed numbers.
+"""
+
+# Kia, Shafieefar, Valizadeh & Abd Mabodi (2012), ICOPMAS, Tehran: the paper's tables. Its channel
+# is 5 m x 2.5 m (walls 10 D apart, no-slip, uniform inflow); its "experiment" columns are the
+# unbounded-cylinder data it quotes (Tritton 1959 for C_D, Roshko 1954 for St).
+PAPER_SPH_CD = {20: 2.11, 30: 1.90, 40: 1.67, 60: 1.47, 80: 1.45, 100: 1.60}
+PAPER_QUOTED_EXPERIMENT_CD = {20: 2.14, 30: 1.84, 40: 1.63, 60: 1.40, 80: 1.32, 100: 1.27}
+PAPER_SPH_ST = {60: 0.172, 80: 0.195, 100: 0.212}
+PAPER_QUOTED_EXPERIMENT_ST = {60: 0.130, 80: 0.149, 100: 0.162}
+
+# Mesh-converged OpenFOAM v1912 solution of exactly the paper's channel with FREE-SLIP side walls
+# (shared/reference/seed-channel-freeslip.md: simpleFoam/pimpleFoam, O-grids of 30-102 k cells,
+# C_D converged to 0.05 %, St to 0.27 %). The blockage-matched reference for the channel.
+CHANNEL_FREESLIP = {
+    20: {"cd": 2.364, "cd_pressure": 1.439, "cd_viscous": 0.925, "wake_length": 0.903},
+    30: {"cd": 1.972, "cd_pressure": 1.260, "cd_viscous": 0.712, "wake_length": 1.524},
+    40: {"cd": 1.750, "cd_pressure": 1.159, "cd_viscous": 0.591, "wake_length": 2.128},
+    60: {"cd": 1.565, "cd_pressure": 1.093, "cd_viscous": 0.473, "cl_amplitude": 0.155, "st": 0.1496},
+    80: {"cd": 1.495, "cd_pressure": 1.085, "cd_viscous": 0.410, "cl_amplitude": 0.275, "st": 0.1649},
+    100: {"cd": 1.457, "cd_pressure": 1.089, "cd_viscous": 0.368, "cl_amplitude": 0.368, "st": 0.1761},
+}
+CHANNEL_FREESLIP_SOURCE = ("OpenFOAM v1912, mesh-converged, paper's channel with free-slip side walls "
+                           "(shared/reference/seed-channel-freeslip.md)")
+
+# Unbounded cylinder (ranges from the literature collected in PAPER.md: Tritton 1959, Dennis & Chang
+# 1970, Fornberg 1980, Park et al. 1998, Williamson 1996).
+UNBOUNDED_CD_RANGE = {20: (2.0, 2.1), 40: (1.50, 1.58), 100: (1.31, 1.36)}
+UNBOUNDED_WAKE_LENGTH = {20: (0.93, 0.93), 40: (2.2, 2.3)}
+UNBOUNDED_CL_AMPLITUDE_RE100 = (0.32, 0.34)
+UNBOUNDED_SOURCE = "unbounded cylinder: Tritton 1959, Dennis & Chang 1970, Park et al. 1998; St: Williamson 1988 fit"
+
+
+def williamson_st(re: float) -> float:
+    """Williamson (1988) fit of the parallel-shedding Strouhal number, St = -3.3265/Re + 0.1816 + 1.6e-4 Re."""
+    return -3.3265 / re + 0.1816 + 1.6e-4 * re

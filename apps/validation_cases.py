@@ -1,0 +1,169 @@
+"""The validation's case list and a runner that executes it in parallel worker processes.
+
+Each case is one ``taichi-sph run`` of a scene with overrides, in its own process (its own Taichi
+runtime), writing ``OUT/cases/NAME/{summary.json,forces.csv,final_state.npz,log.txt}``. A case
+whose summary already exists with the same resolved scene and status "ok" is reused, so an
+interrupted validation continues where it stopped; any change of the scene reruns the case.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from taichi_sph.scene import load_scene
+
+SCENES = Path(__file__).resolve().parent.parent / "assets" / "scenes"
+PAPER_RES = (20, 30, 40, 60, 80, 100)
+LADDER_RES = (20, 40, 100)
+SHEDDING_RE = 60   # from this Re on, runs are longer so that St has enough periods
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    group: str                     # paper_table, ladder, unbounded, poiseuille, taylor_green
+    scene: str | None              # scene file (None: the paper's case)
+    overrides: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def resolved(self):
+        return load_scene(self.scene, {k: str(v) for k, v in self.overrides.items()})
+
+    def cost(self) -> float:
+        """Particle-steps estimate, to start the longest cases first."""
+        s = self.resolved()
+        d = s.domain
+        return d.length * d.width / s.dp**2 * s.t_end / s.time_step
+
+
+def _with_start(scene: str | None, overrides: dict, damping_s: float, ramp_s: float) -> dict:
+    """Overrides with the damping and ramp given in seconds (the same physical start at every
+    resolution of a ladder; the paper's own schedule is in steps: 2500 + 15000 at dp = 0.02)."""
+    dt = load_scene(scene, {k: str(v) for k, v in overrides.items()}).time_step
+    return {**overrides, "start.damping_steps": int(round(damping_s / dt)),
+            "start.ramp_steps": int(round(ramp_s / dt))}
+
+
+def _cylinder_timing(re: int, quick: bool) -> dict:
+    """End time and averaging window of a ladder/unbounded cylinder case (physical start of
+    1.5 s damping and a 6 s ramp; steady cases average 10 s, shedding cases 12 s)."""
+    if quick:
+        return {"t_end": 10.0 if re < SHEDDING_RE else 14.0, "output.average_window": 4.0 if re < SHEDDING_RE else 6.0}
+    return {"t_end": 22.0 if re < SHEDDING_RE else 30.0, "output.average_window": 10.0 if re < SHEDDING_RE else 12.0}
+
+
+def build_cases(quick: bool = False) -> list[Case]:
+    cases: list[Case] = []
+    # 1. the paper's table: its channel, resolution and start-up, Re 20..100
+    for re in PAPER_RES:
+        if quick:
+            ov = _with_start(None, {"re": re, "dp": 0.05}, 1.5, 4.0)
+            ov.update({"t_end": 10.0 if re < SHEDDING_RE else 14.0,
+                       "output.average_window": 4.0 if re < SHEDDING_RE else 6.0})
+        else:
+            ov = {"re": re}
+            if re >= SHEDDING_RE:
+                ov.update({"t_end": 50.0, "output.average_window": 20.0})
+        cases.append(Case(f"paper_re{re}", "paper_table", None, ov, {"re": re}))
+    # 2. resolution ladder in the paper's channel with free-slip walls (the reference's confinement)
+    ladder_dp = (0.0625, 0.05, 0.04) if quick else (0.04, 0.02, 0.01)
+    for re in LADDER_RES:
+        for dp in ladder_dp:
+            ov = _with_start(None, {"re": re, "dp": dp, "domain.side_walls": "free_slip"}, 1.5, 6.0)
+            ov.update(_cylinder_timing(re, quick))
+            cases.append(Case(f"ladder_re{re}_D{0.25 / dp:g}", "ladder", None, ov,
+                              {"re": re, "dp": dp, "d_over_dp": 0.25 / dp}))
+    # 3. the wide domain, for the unbounded references
+    wide = str(SCENES / "unbounded_cylinder.toml")
+    for re in ((20, 100) if quick else LADDER_RES):
+        dp = 0.0625 if quick else 0.04
+        ov = _with_start(wide, {"re": re, "dp": dp}, 1.5, 6.0)
+        ov.update(_cylinder_timing(re, quick))
+        cases.append(Case(f"unbounded_re{re}", "unbounded", wide, ov, {"re": re, "dp": dp, "d_over_dp": 0.25 / dp}))
+    # 4. analytic scenes, the paper's viscosity (approaching pairs) and the all-pairs form
+    for group, scene, dps in (("poiseuille", "poiseuille.toml", (0.05, 0.025) if quick else (0.05, 0.025, 0.0125)),
+                              ("taylor_green", "taylor_green.toml", (0.05, 0.025) if quick else (0.04, 0.02, 0.01))):
+        for pairs in ("approaching", "all"):
+            for dp in dps:
+                ov = {"dp": dp, "sph.viscosity_pairs": pairs}
+                cases.append(Case(f"{group}_{pairs}_n{round(1.0 / dp)}", group, str(SCENES / scene), ov,
+                                  {"dp": dp, "pairs": pairs, "n": round(1.0 / dp)}))
+    return cases
+
+
+def _canonical(obj) -> str:
+    return json.dumps(json.loads(json.dumps(obj)), sort_keys=True)
+
+
+def cached_summary(case: Case, out: Path) -> dict | None:
+    """The stored summary of a finished case, or None when it must (re)run."""
+    path = out / "cases" / case.name / "summary.json"
+    try:
+        summary = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if summary.get("status") != "ok" or _canonical(summary.get("scene")) != _canonical(case.resolved().to_dict()):
+        return None
+    if not (path.parent / "final_state.npz").exists():
+        return None
+    return summary
+
+
+def run_cases(cases: list[Case], out: Path, jobs: int, arch: str, stream=sys.stderr) -> dict[str, dict]:
+    """Run every case not already done, ``jobs`` at a time, longest first; returns the summaries
+    by case name (a failed case maps to a summary with its status and reason, or an error)."""
+    results: dict[str, dict] = {}
+    todo = []
+    for case in cases:
+        summary = cached_summary(case, out)
+        if summary is not None:
+            results[case.name] = summary
+        else:
+            todo.append(case)
+    if results:
+        print(f"validate: reusing {len(results)} finished case(s) from {out / 'cases'}", file=stream, flush=True)
+    todo.sort(key=lambda c: -c.cost())
+    running: list[tuple[Case, subprocess.Popen, float, object]] = []
+    done = 0
+    total = len(todo)
+    while todo or running:
+        while todo and len(running) < jobs:
+            case = todo.pop(0)
+            folder = out / "cases" / case.name
+            folder.mkdir(parents=True, exist_ok=True)
+            cmd = [sys.executable, "-m", "taichi_sph_apps.cli", "run"]
+            if case.scene:
+                cmd.append(case.scene)
+            for key, value in case.overrides.items():
+                cmd += ["--set", f"{key}={value}"]
+            cmd += ["--arch", arch, "--out", str(folder)]
+            log = open(folder / "log.txt", "w")
+            log.write(" ".join(cmd) + "\n")
+            log.flush()
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            running.append((case, proc, time.perf_counter(), log))
+            print(f"validate: started {case.name} ({len(running)} running, {len(todo)} queued)", file=stream, flush=True)
+        time.sleep(1.0)
+        for item in list(running):
+            case, proc, start, log = item
+            if proc.poll() is None:
+                continue
+            running.remove(item)
+            log.close()
+            done += 1
+            path = out / "cases" / case.name / "summary.json"
+            try:
+                summary = json.loads(path.read_text())
+            except (OSError, ValueError):
+                summary = {"status": "failed", "reason": f"exit status {proc.returncode}, no summary (see log.txt)"}
+            results[case.name] = summary
+            cd = summary.get("cd")
+            print(f"validate: [{done}/{total}] {case.name} {summary.get('status')} in "
+                  f"{time.perf_counter() - start:.0f} s" + (f", C_D {cd:.4f}" if cd is not None else ""),
+                  file=stream, flush=True)
+    return results
