@@ -116,7 +116,7 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
         "arch": arch,
         "active_terms": sim.active_terms(),
         "derived": {"h": scene.h, "c0": scene.c0, "nu": scene.viscosity, "re": scene.reynolds,
-                    "alpha": scene.alpha, "boundary_K": scene.boundary_K, "mass": scene.fluid.rho0 * scene.dp**2},
+                    "alpha": scene.alpha, "boundary_K": scene.boundary_K, "mass": scene.particle_mass, "row_spacing": scene.row_spacing},
         "scene": scene.to_dict(),
     }
 

@@ -49,11 +49,17 @@ def _with_start(scene: str | None, overrides: dict, damping_s: float, ramp_s: fl
             "start.ramp_steps": int(round(ramp_s / dt))}
 
 
+DAMPING_S = 1.5
+RAMP_S = 6.0
+QUICK_RAMP_S = 8.0   # measured: at dp >= 0.05 a 4 s ramp let fluid through the wall at the inlet corner
+
+
 def _cylinder_timing(re: int, quick: bool) -> dict:
-    """End time and averaging window of a ladder/unbounded cylinder case (physical start of
-    1.5 s damping and a 6 s ramp; steady cases average 10 s, shedding cases 12 s)."""
+    """End time and averaging window of a cylinder case with the physical start (1.5 s damping,
+    then a 6 s ramp, 8 s in the quick set); steady cases average 10 s, shedding cases 12 s
+    (quick: 4 s and 6 s)."""
     if quick:
-        return {"t_end": 10.0 if re < SHEDDING_RE else 14.0, "output.average_window": 4.0 if re < SHEDDING_RE else 6.0}
+        return {"t_end": 14.0 if re < SHEDDING_RE else 18.0, "output.average_window": 4.0 if re < SHEDDING_RE else 6.0}
     return {"t_end": 22.0 if re < SHEDDING_RE else 30.0, "output.average_window": 10.0 if re < SHEDDING_RE else 12.0}
 
 
@@ -62,9 +68,8 @@ def build_cases(quick: bool = False) -> list[Case]:
     # 1. the paper's table: its channel, resolution and start-up, Re 20..100
     for re in PAPER_RES:
         if quick:
-            ov = _with_start(None, {"re": re, "dp": 0.05}, 1.5, 4.0)
-            ov.update({"t_end": 10.0 if re < SHEDDING_RE else 14.0,
-                       "output.average_window": 4.0 if re < SHEDDING_RE else 6.0})
+            ov = _with_start(None, {"re": re, "dp": 0.05}, DAMPING_S, QUICK_RAMP_S)
+            ov.update(_cylinder_timing(re, quick))
         else:
             ov = {"re": re}
             if re >= SHEDDING_RE:
@@ -74,7 +79,8 @@ def build_cases(quick: bool = False) -> list[Case]:
     ladder_dp = (0.0625, 0.05, 0.04) if quick else (0.04, 0.02, 0.01)
     for re in LADDER_RES:
         for dp in ladder_dp:
-            ov = _with_start(None, {"re": re, "dp": dp, "domain.side_walls": "free_slip"}, 1.5, 6.0)
+            ov = _with_start(None, {"re": re, "dp": dp, "domain.side_walls": "free_slip"}, DAMPING_S,
+                             QUICK_RAMP_S if quick else RAMP_S)
             ov.update(_cylinder_timing(re, quick))
             cases.append(Case(f"ladder_re{re}_D{0.25 / dp:g}", "ladder", None, ov,
                               {"re": re, "dp": dp, "d_over_dp": 0.25 / dp}))
@@ -82,7 +88,7 @@ def build_cases(quick: bool = False) -> list[Case]:
     wide = str(SCENES / "unbounded_cylinder.toml")
     for re in ((20, 100) if quick else LADDER_RES):
         dp = 0.0625 if quick else 0.04
-        ov = _with_start(wide, {"re": re, "dp": dp}, 1.5, 6.0)
+        ov = _with_start(wide, {"re": re, "dp": dp}, DAMPING_S, QUICK_RAMP_S if quick else RAMP_S)
         ov.update(_cylinder_timing(re, quick))
         cases.append(Case(f"unbounded_re{re}", "unbounded", wide, ov, {"re": re, "dp": dp, "d_over_dp": 0.25 / dp}))
     # 4. analytic scenes, the paper's viscosity (approaching pairs) and the all-pairs form
@@ -107,8 +113,11 @@ def cached_summary(case: Case, out: Path) -> dict | None:
         summary = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    if summary.get("status") != "ok" or _canonical(summary.get("scene")) != _canonical(case.resolved().to_dict()):
+    scene = case.resolved()
+    if summary.get("status") != "ok" or _canonical(summary.get("scene")) != _canonical(scene.to_dict()):
         return None
+    if abs(summary.get("dt_s", 0.0) - scene.time_step) > 1e-12 * scene.time_step:
+        return None   # same keys, but the derived time step changed
     if not (path.parent / "final_state.npz").exists():
         return None
     return summary

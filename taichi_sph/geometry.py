@@ -76,11 +76,13 @@ def inside_body(scene: Scene, x: np.ndarray, clearance: float = 0.0) -> np.ndarr
 def build_layout(scene: Scene) -> Layout:
     dp, d = scene.dp, scene.domain
     nx = int(round(d.length / dp))
-    ny = int(round(d.width / dp))
-    if abs(nx * dp - d.length) > 1e-6 * d.length or abs(ny * dp - d.width) > 1e-6 * d.width:
-        # the lattice must tile the box exactly, or walls and periodic images leave gaps
+    dy = scene.row_spacing
+    ny = int(round(d.width / dy))
+    if abs(nx * dp - d.length) > 1e-6 * d.length or abs(ny * dy - d.width) > 1e-6 * d.width:
+        # along x the lattice must tile the box exactly (periodic images, inflow rows), and across
+        # a periodic width too; between walls the rows are fitted (Scene.row_spacing)
         raise ValueError(f"dp: {dp} does not divide the domain {d.length} x {d.width} into whole spacings")
-    ys = (np.arange(ny) + 0.5) * dp
+    ys = (np.arange(ny) + 0.5) * dy
     xs = (np.arange(nx) + 0.5) * dp
     gx, gy = np.meshgrid(xs, ys, indexing="xy")
     fluid = np.stack([gx.ravel(), gy.ravel()], axis=1)

@@ -36,7 +36,7 @@ class PaperScheme:
         self.inv_h = 1.0 / self.h
         self.inv_h2 = 1.0 / self.h**2
         self.inv_h4 = 1.0 / self.h**4
-        self.mass = float(f.rho0 * scene.dp**2)               # fluid particle mass m = rho0 dp^2
+        self.mass = float(scene.particle_mass)                # fluid particle mass m = rho0 dp dy
         self.mass_b = float(b.mass_ratio * self.mass)         # boundary particle mass m_b
         self.rho0 = float(f.rho0)
         self.gamma = float(f.gamma)

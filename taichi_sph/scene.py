@@ -117,6 +117,20 @@ class Scene:
         return self.sph.h_factor * self.dp
 
     @property
+    def row_spacing(self) -> float:
+        """Lattice spacing across the channel: dp, or W / round(W / dp) between walls when dp does
+        not divide the width (e.g. dp = 0.04 in the 2.5 m channel: 63 rows 0.0397 m apart), so that
+        the first and last rows sit half a spacing from the walls. Periodic widths need an exact fit."""
+        if self.domain.side_walls == "periodic":
+            return self.dp
+        return self.domain.width / max(1, round(self.domain.width / self.dp))
+
+    @property
+    def particle_mass(self) -> float:
+        """Fluid particle mass m = rho0 dp dy (dy = :attr:`row_spacing`; rho0 dp^2 on a square lattice)."""
+        return self.fluid.rho0 * (self.dp * self.row_spacing)
+
+    @property
     def u_ref(self) -> float:
         """Reference velocity: the mean inflow speed (or 1 m/s when there is no inflow)."""
         return self.inflow.velocity if self.inflow.velocity > 0 else 1.0
@@ -179,8 +193,38 @@ class Scene:
         return self.inflow.profile != "none" and not self.domain.periodic_x
 
     @property
+    def dt_cfl(self) -> float:
+        """The paper's CFL limit h / (2 c0)."""
+        return self.h / (2.0 * self.c0)
+
+    @property
+    def dt_viscous(self) -> float:
+        """Viscous limit 0.125 h^2 / nu of the fluid-fluid term (Monaghan 1992; Morris et al. 1997)."""
+        return 0.125 * self.h**2 / self.viscosity
+
+    @property
+    def dt_boundary_viscous(self) -> float | None:
+        """Limit of the Pi_ib term, h^2 / (16 beta (m_b/m) nu), or None when no boundary carries it.
+
+        The boundary particles sit dp/beta apart with mass m_b, so near a no-slip surface the
+        viscous term is about beta m_b/m times the fluid's. Measured: at D/dp = 25, Re 20 the run
+        blew up at dt = 0.125 h^2/(beta nu) (t = 2.9 s) and ran at half of it; the paper's case
+        (D/dp = 12.5, Re 20) sits exactly at this limit and runs.
+        """
+        if not (self.has_body or (self.has_walls and self.domain.side_walls == "no_slip")):
+            return None
+        return self.h**2 / (16.0 * self.boundary.beta * self.boundary.mass_ratio * self.viscosity)
+
+    @property
     def time_step(self) -> float:
-        return self.dt if self.dt > 0 else self.sph.courant * self.h / (2.0 * self.c0)
+        """dt: the scene's ``dt``, or courant * h / (2 c0) capped by the viscous limits."""
+        if self.dt > 0:
+            return self.dt
+        dt = self.sph.courant * self.dt_cfl
+        for limit in (self.dt_viscous, self.dt_boundary_viscous):
+            if limit is not None and limit < dt * (1.0 - 1e-9):   # a limit equal to it up to round-off keeps it
+                dt = limit
+        return dt
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -358,15 +402,16 @@ def check_consistency(scene: Scene) -> None:
         if abs(d.length - d.width) > 1e-9 * d.length:
             raise SceneError(f"start.initial_flow: taylor_green needs a square box "
                              f"(domain.length {d.length} != domain.width {d.width})")
-    dt_cfl = scene.h / (2.0 * scene.c0)
-    dt_visc = 0.125 * scene.h ** 2 / scene.viscosity
     dt = scene.time_step
-    if dt > dt_cfl * 1.0000001 and scene.dt > 0:
-        raise SceneError(f"dt: {dt:.3g} exceeds the CFL limit h/(2c) = {dt_cfl:.3g}")
+    if dt > scene.dt_cfl * 1.0000001 and scene.dt > 0:
+        raise SceneError(f"dt: {dt:.3g} exceeds the CFL limit h/(2c) = {scene.dt_cfl:.3g}")
     if scene.sph.courant > 1.0:
         raise SceneError(f"sph.courant: {scene.sph.courant} exceeds 1 (dt above the CFL limit h/(2c))")
-    if dt > dt_visc:
-        raise SceneError(f"dt: {dt:.3g} exceeds the viscous limit 0.125 h^2/nu = {dt_visc:.3g}")
+    if dt > scene.dt_viscous * 1.0000001:
+        raise SceneError(f"dt: {dt:.3g} exceeds the viscous limit 0.125 h^2/nu = {scene.dt_viscous:.3g}")
+    wall = scene.dt_boundary_viscous
+    if wall is not None and dt > wall * 1.0000001:
+        raise SceneError(f"dt: {dt:.3g} exceeds the boundary viscous limit h^2/(16 beta (m_b/m) nu) = {wall:.3g}")
     if scene.t_end < dt:
         raise SceneError(f"t_end: {scene.t_end} is shorter than one time step ({dt:.3g})")
 

@@ -1,0 +1,119 @@
+"""Exact solutions and error measures used by the validation, in NumPy (read from a final state).
+
+- Plane Poiseuille flow started from rest (Morris, Fox & Zhu 1997, J. Comput. Phys. 136:214, eq. 22).
+- Taylor-Green vortex (Taylor & Green 1937), via :func:`taichi_sph.geometry.taylor_green`.
+- Steady recirculation length behind a cylinder, from the centreline velocity.
+- Richardson extrapolation of a three-level resolution ladder.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from taichi_sph.geometry import taylor_green
+from taichi_sph.state import FLUID
+
+
+def poiseuille_series(y: np.ndarray, t: float, force: float, nu: float, width: float, terms: int = 200) -> np.ndarray:
+    """u(y, t) between plates at y = 0 and y = W, from rest, driven by a body force F per unit mass:
+
+        u = F/(2 nu) y (W - y) - sum_n 4 F W^2 / (nu pi^3 (2n+1)^3) sin((2n+1) pi y / W) e^(-(2n+1)^2 pi^2 nu t / W^2)
+    """
+    y = np.asarray(y, dtype=float)
+    u = force / (2.0 * nu) * y * (width - y)
+    for n in range(terms):
+        k = 2 * n + 1
+        u -= (4.0 * force * width**2 / (nu * math.pi**3 * k**3) * np.sin(k * math.pi * y / width)
+              * math.exp(-(k * math.pi) ** 2 * nu * t / width**2))
+    return u
+
+
+def poiseuille_error(state: dict, scene) -> dict:
+    """Relative L2 error of u_x over the fluid particles against the series, normalised by the
+    exact peak speed at that time; also the measured and exact centre speeds."""
+    fluid = state["kind"] == FLUID
+    y = state["x"][fluid, 1].astype(float)
+    u = state["v"][fluid, 0].astype(float)
+    t = float(state["time"])
+    w, nu, f = scene.domain.width, scene.viscosity, scene.sph.body_force_x
+    exact = poiseuille_series(y, t, f, nu, w)
+    peak = float(poiseuille_series(np.array([0.5 * w]), t, f, nu, w)[0])
+    centre = np.abs(y - 0.5 * w) <= 0.75 * scene.dp
+    return {"l2_error": float(np.sqrt(np.mean((u - exact) ** 2)) / peak),
+            "u_centre": float(np.mean(u[centre])) if centre.any() else None,
+            "u_centre_exact": peak, "time_s": t}
+
+
+def taylor_green_error(state: dict, scene) -> dict:
+    """Relative L2 error of the velocity against the exact vortex at the particles' positions, the
+    measured amplitude (least-squares projection on the vortex shape), the exact amplitude
+    exp(-8 pi^2 nu t / L^2) and the effective viscosity that the measured decay implies."""
+    fluid = state["kind"] == FLUID
+    x = state["x"][fluid].astype(float)
+    v = state["v"][fluid].astype(float)
+    t = float(state["time"])
+    length, u0, nu = scene.domain.length, scene.u_ref, scene.viscosity
+    shape, _ = taylor_green(x, 0.0, 1.0, length, nu)          # unit-amplitude spatial shape
+    exact_amp = u0 * math.exp(-8.0 * math.pi**2 * nu * t / length**2)
+    amp = float(np.sum(v * shape) / np.sum(shape * shape))
+    exact = exact_amp * shape
+    nu_eff = -math.log(amp / u0) * length**2 / (8.0 * math.pi**2 * t) if amp > 0 else None
+    return {"l2_error": float(np.sqrt(np.sum((v - exact) ** 2) / np.sum(exact**2))),
+            "amplitude": amp / u0, "amplitude_exact": exact_amp / u0, "nu_effective": nu_eff,
+            "nu": nu, "time_s": t}
+
+
+def wake_length(state: dict, scene) -> float | None:
+    """Recirculation length L/D behind the body, measured from its rear: where the centreline
+    velocity u (mean over fluid particles within dp of y = y_c, binned by dp in x) first turns
+    from negative to positive. 0 when there is no reverse flow."""
+    b = scene.body
+    r = 0.5 * b.diameter
+    fluid = state["kind"] == FLUID
+    x = state["x"][fluid].astype(float)
+    u = state["v"][fluid, 0].astype(float)
+    rear = b.center_x + r
+    strip = (np.abs(x[:, 1] - b.center_y) < scene.dp) & (x[:, 0] > rear) & (x[:, 0] < rear + 10 * b.diameter)
+    if not strip.any():
+        return None
+    edges = np.arange(rear, rear + 10 * b.diameter + scene.dp, scene.dp)
+    idx = np.digitize(x[strip, 0], edges) - 1
+    sums = np.bincount(idx, weights=u[strip], minlength=len(edges))
+    counts = np.bincount(idx, minlength=len(edges))
+    ok = counts > 0
+    xc = (0.5 * (edges[:-1] + edges[1:]))[ok[:-1]]
+    uc = (sums[:-1] / np.maximum(counts[:-1], 1))[ok[:-1]]
+    if len(uc) == 0 or uc[0] >= 0.0:
+        return 0.0
+    for k in range(1, len(uc)):
+        if uc[k] >= 0.0 > uc[k - 1]:
+            xs = xc[k - 1] + (xc[k] - xc[k - 1]) * (-uc[k - 1]) / (uc[k] - uc[k - 1])
+            return float((xs - rear) / b.diameter)
+    return None
+
+
+def richardson(values: list[float], ratio: float = 2.0) -> dict:
+    """Observed order p and extrapolated value from three levels coarse -> fine with a constant
+    refinement ratio: p = ln((f1 - f2)/(f2 - f3)) / ln r, f_inf = f3 + (f3 - f2)/(r^p - 1).
+    When the differences change sign the ladder is not in its asymptotic range: order None."""
+    if len(values) != 3 or any(v is None for v in values):
+        return {"order": None, "extrapolated": None, "note": "needs three finished levels"}
+    f1, f2, f3 = values
+    d12, d23 = f1 - f2, f2 - f3
+    if d23 == 0.0 or d12 / d23 <= 0.0:
+        return {"order": None, "extrapolated": None,
+                "note": "differences change sign: not in the asymptotic range"}
+    p = math.log(d12 / d23) / math.log(ratio)
+    if p <= 0.0:
+        return {"order": p, "extrapolated": None, "note": "diverging ladder (differences grow)"}
+    return {"order": p, "extrapolated": f3 + (f3 - f2) / (ratio**p - 1.0), "note": None}
+
+
+def observed_order(spacings: list[float], errors: list[float]) -> float | None:
+    """Least-squares slope of log(error) against log(spacing)."""
+    pts = [(math.log(h), math.log(e)) for h, e in zip(spacings, errors) if e is not None and e > 0]
+    if len(pts) < 2:
+        return None
+    xs, ys = np.array(pts).T
+    return float(np.polyfit(xs, ys, 1)[0])

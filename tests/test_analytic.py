@@ -1,0 +1,88 @@
+"""Analytic scenes at toy size through the real pipeline, and the validation's error measures."""
+import math
+
+import numpy as np
+import pytest
+
+from taichi_sph.scene import load_scene
+from taichi_sph.state import FLUID
+from taichi_sph_apps.analytic import (observed_order, poiseuille_error, poiseuille_series, richardson,
+                                      taylor_green_error, wake_length)
+
+SCENES = "assets/scenes"
+
+
+def _run(scene, tmp_path):
+    from taichi_sph_apps.headless import run_headless
+    summary = run_headless(scene, tmp_path, "cpu")
+    with np.load(tmp_path / "final_state.npz") as data:
+        state = {k: data[k] for k in data.files}
+    return summary, state
+
+
+def test_poiseuille_series_limits():
+    y = np.linspace(0.0, 1.0, 11)
+    assert np.allclose(poiseuille_series(y, 0.0, 0.32, 0.04, 1.0), 0.0, atol=1e-6)
+    steady = 0.32 / (2 * 0.04) * y * (1.0 - y)
+    assert np.allclose(poiseuille_series(y, 1e3, 0.32, 0.04, 1.0), steady, atol=1e-9)
+    mid = poiseuille_series(y, 2.5, 0.32, 0.04, 1.0)
+    assert np.all(np.diff(mid[:6]) > 0) and np.allclose(mid, mid[::-1], atol=1e-9)
+
+
+def test_richardson_recovers_a_second_order_ladder():
+    values = [3.0 + 0.8 * h**2 for h in (0.4, 0.2, 0.1)]
+    result = richardson(values)
+    assert result["order"] == pytest.approx(2.0, rel=1e-9)
+    assert result["extrapolated"] == pytest.approx(3.0, rel=1e-9)
+    assert richardson([1.0, 1.2, 1.1])["order"] is None
+    assert observed_order([0.4, 0.2, 0.1], [0.16, 0.04, 0.01]) == pytest.approx(2.0)
+
+
+def test_wake_length_of_a_synthetic_recirculation():
+    scene = load_scene(None, {"dp": "0.02"})
+    b = scene.body
+    rear = b.center_x + 0.5 * b.diameter
+    xs = np.arange(rear + 0.01, rear + 2.0, 0.02)
+    x = np.stack([xs, np.full_like(xs, b.center_y)], axis=1)
+    u = np.where(xs < rear + 0.3, -0.2, 0.5)       # reverse flow over 0.3 m = 1.2 D
+    state = {"x": x, "v": np.stack([u, 0 * u], axis=1), "kind": np.full(len(xs), FLUID)}
+    assert wake_length(state, scene) == pytest.approx(1.2, abs=0.1)
+    state["v"][:, 0] = 0.5
+    assert wake_length(state, scene) == 0.0
+
+
+def test_poiseuille_toy_follows_the_series(tmp_path):
+    """Periodic channel, no-slip plates, body force: no inflow buffer, no body terms compiled."""
+    scene = load_scene(f"{SCENES}/poiseuille.toml", {"dp": "0.05", "t_end": "0.6", "sph.viscosity_pairs": "all"})
+    summary, state = _run(scene, tmp_path)
+    assert summary["status"] == "ok"
+    terms = summary["active_terms"]
+    assert "inflow_buffer" not in terms and "body_force_reduction" not in terms and "body_force" in terms
+    err = poiseuille_error(state, scene)
+    assert err["l2_error"] < 0.2
+    assert err["u_centre"] == pytest.approx(err["u_centre_exact"], rel=0.25)
+
+
+def test_taylor_green_toy_decays(tmp_path):
+    """Fully periodic: no walls, so no boundary term at all; the vortex decays, not grows."""
+    scene = load_scene(f"{SCENES}/taylor_green.toml", {"dp": "0.05", "t_end": "0.2"})
+    summary, state = _run(scene, tmp_path)
+    assert summary["status"] == "ok"
+    assert not any(t.startswith("boundary") for t in summary["active_terms"])
+    assert summary["particle_counts"]["wall"] == 0
+    err = taylor_green_error(state, scene)
+    exact = math.exp(-8 * math.pi**2 * 0.01 * err["time_s"])
+    assert err["amplitude_exact"] == pytest.approx(exact)
+    # at 20 particles per wavelength the paper scheme damps the vortex about 5x too fast (measured
+    # nu_eff ~ 5 nu: acoustic noise of the weakly compressible start); it must still decay, not grow
+    assert 0.3 * exact < err["amplitude"] < exact * 1.02
+    assert err["l2_error"] < 0.9
+
+
+def test_validate_report_only_without_runs(tmp_path):
+    """The report is written from whatever finished; missing cases are shown as missing."""
+    from taichi_sph_apps.cli import main
+    assert main(["validate", "--quick", "--report-only", "--out", str(tmp_path)]) == 3
+    text = (tmp_path / "report.md").read_text()
+    assert "| 20 |" in text and "missing" in text
+    assert (tmp_path / "validation.json").exists() and (tmp_path / "error_vs_runtime.png").exists()
