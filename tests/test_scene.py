@@ -50,7 +50,8 @@ def test_overrides_and_types():
     ({"sph.tensile": "bogus"}, "sph.tensile"),
     ({"start.ramp_steps": "1.5"}, "start.ramp_steps: expected int"),
     ({"domain.periodic_x": "maybe"}, "domain.periodic_x: expected bool"),
-    ({"re": "0.001", "dp": "0.05"}, "viscous limit"),
+    ({"re": "0.001", "dp": "0.05", "dt": "0.001"}, "viscous limit"),
+        ({"re": "20", "dp": "0.01", "dt": "0.00075"}, "boundary viscous limit"),
 ])
 def test_bad_input_is_one_line_error(overrides, fragment):
     with pytest.raises(SceneError) as err:
