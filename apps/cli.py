@@ -26,11 +26,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--arch", default="auto", choices=("auto", "cpu", "cuda", "vulkan"))
     run.add_argument("--out", type=Path, default=None, help="folder for summary.json and forces.csv")
     sub.add_parser("keys", help="list every scene key with its default")
+    from .media_cli import add_render_parser, add_view_parser
+    add_render_parser(sub)
+    add_view_parser(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.command in ("render", "view"):
+        from .media_cli import main_render, main_view
+        return main_render(args) if args.command == "render" else main_view(args)
     try:
         if args.command == "keys":
             from taichi_sph.scene import Scene, known_keys

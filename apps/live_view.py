@@ -1,0 +1,193 @@
+"""The live view: the flow in a ti.GUI window as it runs, with C_D and C_L plotted live.
+
+Each window frame advances the simulation ``every`` steps (unless paused) and shows the same
+picture the off-screen renderer draws (:class:`taichi_sph_apps.render.FrameRenderer`, with its
+forces panel), so the drawing code is one and is tested off-screen. Keys:
+
+- ``space``: pause / run;
+- ``s`` or ``->``: advance ``every`` steps once (while paused);
+- ``f``: switch field (velocity, speed, vorticity, pressure);
+- ``q`` or ``Esc`` (or closing the window): quit.
+
+The headless divergence check runs every ``CHECK_EVERY_STEPS`` steps; a diverged run or one that
+reached ``t_end`` is paused with the reason shown in the frame. Without a display (no X11
+server), :func:`display_problem` says why, and the CLI prints one line suggesting ``render``.
+"""
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import sys
+
+import numpy as np
+
+from .render import FIELDS, FRAME_SIZE, FrameRenderer, current_cd
+
+KEYS_HELP = "space pause/run   s step   f field   q quit"
+
+
+def display_problem() -> str | None:
+    """None when a window can be opened here, else a short reason ("DISPLAY is not set", ...).
+
+    On Linux ti.GUI needs an X11 server: the check opens and closes a connection to
+    ``$DISPLAY`` through libX11 (the library ti.GUI itself uses), so no Taichi error is printed.
+    """
+    if not sys.platform.startswith("linux"):
+        return None
+    display = os.environ.get("DISPLAY", "")
+    if not display:
+        return "DISPLAY is not set"
+    name = ctypes.util.find_library("X11")
+    if name is None:
+        return f"libX11 not found (DISPLAY is {display!r})"
+    try:
+        xlib = ctypes.CDLL(name)
+        xlib.XOpenDisplay.restype = ctypes.c_void_p
+        xlib.XOpenDisplay.argtypes = [ctypes.c_char_p]
+        xlib.XCloseDisplay.argtypes = [ctypes.c_void_p]
+        handle = xlib.XOpenDisplay(display.encode())
+    except OSError as exc:
+        return f"libX11 could not be loaded ({exc})"
+    if not handle:
+        return f"cannot open display {display!r}"
+    xlib.XCloseDisplay(handle)
+    return None
+
+
+def to_gui_image(frame: np.ndarray) -> np.ndarray:
+    """(height, width, 3) image, row 0 at the top -> ti.GUI's (width, height, 3), y upwards."""
+    return np.ascontiguousarray(frame[::-1].swapaxes(0, 1))
+
+
+class LiveView:
+    """A ti.GUI window (or, with ``show_gui=False``, an off-screen canvas) showing ``sim``.
+
+    State: ``field`` (shown field), ``paused``, ``running`` (False after quit), ``frames``
+    (window frames shown) and ``message`` (why the run stopped, if it did).
+    """
+
+    def __init__(self, sim, field: str = "velocity", every: int = 50, show_gui: bool = True,
+                 size: tuple[int, int] = FRAME_SIZE):
+        """Open the window (``show_gui``) or the off-screen canvas for ``sim``, ``every`` steps a frame."""
+        import taichi as ti
+
+        if field not in FIELDS:
+            raise ValueError(f"--field: {field!r} is not one of {', '.join(FIELDS)}")
+        if every < 1:
+            raise ValueError(f"--every: must be >= 1, got {every}")
+        self.sim, self.field, self.every, self.size = sim, field, int(every), size
+        self.paused = False
+        self.running = True
+        self.frames = 0
+        self.message = ""
+        self._step_once = False
+        self._renderers: dict[str, FrameRenderer] = {}
+        self._last_frame_step = 0
+        self._next_check = self._check_every()
+        width, height = self.renderer().size
+        self.gui = ti.GUI(f"taichi-sph view: {sim.scene.name}", res=(width, height), show_gui=show_gui,
+                          background_color=0xFFFFFF)
+        self.total_steps = int(np.ceil(sim.scene.t_end / sim.dt - 1e-9))
+
+    @staticmethod
+    def _check_every() -> int:
+        """Steps between divergence checks, the headless run's."""
+        from .headless import CHECK_EVERY_STEPS
+        return CHECK_EVERY_STEPS
+
+    def renderer(self) -> FrameRenderer:
+        """The frame renderer of the current field (made on first use, then kept)."""
+        if self.field not in self._renderers:
+            self._renderers[self.field] = FrameRenderer(self.sim.scene, self.field, self.size, forces_panel=True)
+        return self._renderers[self.field]
+
+    def handle_key(self, key: str) -> None:
+        """Apply one key press (ti.GUI key names: ' ', 's', 'Right', 'f', 'q', 'Escape', 'Exit')."""
+        import taichi as ti
+        if key in ("q", ti.GUI.ESCAPE, ti.GUI.EXIT):
+            self.running = False
+        elif key == ti.GUI.SPACE:
+            self.paused = not self.paused
+        elif key in ("s", ti.GUI.RIGHT):
+            self._step_once = True
+        elif key == "f":
+            self.field = FIELDS[(FIELDS.index(self.field) + 1) % len(FIELDS)]
+
+    def advance(self) -> None:
+        """Advance ``every`` steps (or up to ``t_end``) and run the divergence check on its
+        schedule; a diverged or finished run pauses with the reason in ``message``."""
+        from .headless import Diverged, check_state
+        sim = self.sim
+        if sim.step_count >= self.total_steps:
+            self.paused, self.message = True, f"reached t_end = {sim.scene.t_end:g} s"
+            return
+        target = min(sim.step_count + self.every, self.total_steps)
+        try:
+            while sim.step_count < target:
+                stop = min(target, self._next_check)
+                sim.run_steps(stop - sim.step_count)
+                if sim.step_count == self._next_check:
+                    self._next_check += self._check_every()
+                    check_state(sim)
+        except Diverged as exc:
+            self.paused, self.message = True, f"diverged: {exc}"
+        if sim.step_count >= self.total_steps and not self.message:
+            self.paused, self.message = True, f"reached t_end = {sim.scene.t_end:g} s"
+
+    def draw(self) -> np.ndarray:
+        """Draw the current state with the forces panel; returns the (height, width, 3) frame."""
+        sim = self.sim
+        cd, history = current_cd(sim, self._last_frame_step)
+        self._last_frame_step = sim.step_count
+        state = "paused" if self.paused else "running"
+        note = f"{state}{': ' + self.message if self.message else ''}   |   {KEYS_HELP}"
+        renderer = self.renderer()
+        frame = renderer.draw(sim.snapshot(), sim.time, sim.step_count, cd, history, note)
+        if frame.shape[1::-1] != tuple(self.gui.res):   # a field switch never changes the size
+            raise RuntimeError(f"frame size {frame.shape[1::-1]} differs from the window {self.gui.res}")
+        return frame
+
+    def frame(self, save_to: str | None = None) -> np.ndarray:
+        """One window frame: read the keys, advance unless paused, draw and show (or, off-screen,
+        write the window's image to ``save_to``)."""
+        import taichi as ti
+        for event in self.gui.get_events(ti.GUI.PRESS):
+            self.handle_key(event.key)
+        if not self.gui.running:
+            self.running = False
+        if not self.running:
+            return np.zeros((0, 0, 3), np.uint8)
+        if not self.paused or self._step_once:
+            self._step_once = False
+            self.advance()
+        image = self.draw()
+        self.gui.set_image(to_gui_image(image))
+        self.gui.show(save_to)
+        self.frames += 1
+        return image
+
+    def loop(self, max_frames: int | None = None, stream=None) -> int:
+        """Show frames until quit (or ``max_frames``); returns the number of frames shown.
+
+        With ``stream``, a progress line goes there every ``output.progress_every_s`` seconds.
+        """
+        import time
+        every_s = self.sim.scene.output.progress_every_s
+        last = time.perf_counter()
+        while self.running and (max_frames is None or self.frames < max_frames):
+            self.frame()
+            now = time.perf_counter()
+            if stream is not None and every_s > 0 and now - last >= every_s:
+                last = now
+                state = "paused" if self.paused else "running"
+                print(f"  step {self.sim.step_count} t = {self.sim.time:.3f} s  frames {self.frames}  {state}"
+                      + (f" ({self.message})" if self.message else ""), file=stream, flush=True)
+        self.close()
+        return self.frames
+
+    def close(self) -> None:
+        """Close the window."""
+        if self.gui.running:
+            self.gui.close()
+        self.running = False

@@ -1,0 +1,154 @@
+"""The ``render`` and ``view`` subcommands of ``taichi-sph`` (parsers and what they run).
+
+``taichi-sph render [SCENE.toml] [--set KEY=VALUE ...] [--arch ...] [--out DIR] [--every N]
+[--field velocity|speed|vorticity|pressure] [--format png,mp4,gif] [--fps F] [--start T]``
+runs the scene off-screen and writes frames, animations, ``summary.json`` and ``forces.csv``.
+
+``taichi-sph view [SCENE.toml] [--set ...] [--arch ...] [--every N] [--field F] [--frames N]``
+opens a ti.GUI window. Exit status: 0 after quitting; 1 when there is no display (one line on
+stderr suggests ``render``); 2 for bad input, as ``run``; 3 when a render run diverged.
+
+Only light modules are imported here, so parsing never starts Taichi.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from taichi_sph.scene import SceneError, load_scene, parse_overrides
+
+FIELD_CHOICES = ("velocity", "speed", "vorticity", "pressure")   # = render.FIELDS (a test checks)
+ARCH_CHOICES = ("auto", "cpu", "cuda", "vulkan")
+
+
+def _scene_arguments(parser) -> None:
+    """The scene, ``--set`` and ``--arch`` arguments, as ``run`` has them."""
+    parser.add_argument("scene", nargs="?", help="scene TOML (default: the paper's cylinder case)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scene key, e.g. --set re=100 --set dp=0.025")
+    parser.add_argument("--arch", default="auto", choices=ARCH_CHOICES)
+
+
+def add_render_parser(sub) -> None:
+    """Add the ``render`` subcommand to the subparsers ``sub``."""
+    p = sub.add_parser("render", help="run a scene off-screen and write flow frames and animations")
+    _scene_arguments(p)
+    p.add_argument("--out", type=Path, default=Path("render"), help="output folder (default: ./render)")
+    p.add_argument("--every", type=int, default=100, metavar="N", help="a frame every N steps (default 100)")
+    p.add_argument("--field", default="velocity", choices=FIELD_CHOICES,
+                   help="velocity (arrows coloured by speed) or a map of speed, vorticity or pressure")
+    p.add_argument("--format", dest="formats", default="png,mp4", metavar="LIST",
+                   help="comma-separated outputs among png, mp4, gif (default png,mp4)")
+    p.add_argument("--fps", type=float, default=12.0, help="animation frames per second (default 12)")
+    p.add_argument("--start", type=float, default=0.0, metavar="T",
+                   help="first frame at simulated time >= T seconds (the run still starts at 0)")
+    p.add_argument("--gif-width", type=int, default=480, metavar="PX", help="GIF width in pixels (default 480)")
+
+
+def add_view_parser(sub) -> None:
+    """Add the ``view`` subcommand to the subparsers ``sub``."""
+    p = sub.add_parser("view", help="show the flow live in a window (needs a display)")
+    _scene_arguments(p)
+    p.add_argument("--every", type=int, default=50, metavar="N", help="steps per window frame (default 50)")
+    p.add_argument("--field", default="velocity", choices=FIELD_CHOICES, help="field shown first")
+    p.add_argument("--frames", type=int, default=0, metavar="N",
+                   help="quit after N window frames (0 = run until quit; for scripts)")
+
+
+def _error(message: str) -> int:
+    """Print the one-line error and return the bad-input status, 2."""
+    print(f"taichi-sph: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _load(args):
+    """The scene of ``args`` with its geometry checked before Taichi starts (SceneError/ValueError)."""
+    scene = load_scene(args.scene, parse_overrides(args.overrides))
+    from taichi_sph.geometry import build_layout
+    build_layout(scene)
+    return scene
+
+
+def _init(arch: str) -> str:
+    """Initialise Taichi (the one place, ``init_taichi``) and return the arch used."""
+    from taichi_sph.runtime import init_taichi
+    return init_taichi(arch)
+
+
+def main_render(args) -> int:
+    """``taichi-sph render``: validate, run, report; returns the exit status."""
+    try:
+        scene = _load(args)
+        if args.every < 1:
+            raise ValueError(f"--every: must be >= 1, got {args.every}")
+        if not args.fps > 0:
+            raise ValueError(f"--fps: must be > 0, got {args.fps}")
+        if not 0.0 <= args.start <= scene.t_end:
+            raise ValueError(f"--start: must be between 0 and t_end = {scene.t_end:g} s, got {args.start}")
+        if args.gif_width < 16:
+            raise ValueError(f"--gif-width: must be >= 16 pixels, got {args.gif_width}")
+        from .render import parse_formats
+        formats = parse_formats(args.formats)
+        if args.out.exists() and not args.out.is_dir():
+            raise ValueError(f"--out: {str(args.out)!r} exists and is not a folder")
+    except (SceneError, ValueError) as exc:
+        return _error(exc)
+    try:
+        arch = _init(args.arch)
+    except (RuntimeError, ValueError) as exc:
+        return _error(exc)
+    from .headless import format_report
+    from .render import format_render_report, run_render
+    print(f"taichi-sph render: {scene.name}, Re = {scene.reynolds:g}, dp = {scene.dp:g} m, t_end = {scene.t_end:g} s, "
+          f"{args.field} every {args.every} steps -> {args.out}, arch = {arch}", file=sys.stderr, flush=True)
+    try:
+        summary = run_render(scene, args.out, arch, field=args.field, every=args.every, formats=formats,
+                             fps=args.fps, start_time=args.start, gif_width=args.gif_width)
+    except RuntimeError as exc:   # capacity exceeded and similar
+        print(f"taichi-sph: error: {exc}", file=sys.stderr)
+        return 3
+    print(format_report(summary))
+    print(format_render_report(summary))
+    print(f"wrote {args.out}/ ({', '.join(summary['render']['files'])}, summary.json, forces.csv)")
+    return 0 if summary["status"] == "ok" else 3
+
+
+def main_view(args) -> int:
+    """``taichi-sph view``: open the live window, or say in one line that there is no display."""
+    try:
+        scene = _load(args)
+        if args.every < 1:
+            raise ValueError(f"--every: must be >= 1, got {args.every}")
+        if args.frames < 0:
+            raise ValueError(f"--frames: must be >= 0, got {args.frames}")
+    except (SceneError, ValueError) as exc:
+        return _error(exc)
+    from .live_view import display_problem
+    problem = display_problem()
+    no_display = (f"taichi-sph view: no display ({{}}); use `taichi-sph render` to write frames and "
+                  f"animations off-screen")
+    if problem is not None:
+        print(no_display.format(problem), file=sys.stderr)
+        return 1
+    try:
+        _init(args.arch)
+    except (RuntimeError, ValueError) as exc:
+        return _error(exc)
+    from taichi_sph.simulation import Simulation
+    from .live_view import LiveView
+    sim = Simulation(scene)
+    try:
+        view = LiveView(sim, args.field, args.every, show_gui=True)
+    except RuntimeError as exc:    # the window could not be made after all
+        print(no_display.format(str(exc).splitlines()[0][:120]), file=sys.stderr)
+        return 1
+    print(f"taichi-sph view: {scene.name}, Re = {scene.reynolds:g}, dp = {scene.dp:g} m; keys: "
+          f"space pause/run, s step, f field, q quit", file=sys.stderr, flush=True)
+    try:
+        frames = view.loop(args.frames or None, stream=sys.stderr)
+    except KeyboardInterrupt:
+        view.close()
+        frames = view.frames
+    print(f"view closed after {frames} frames at step {sim.step_count} (t = {sim.time:.4g} s)"
+          + (f"; {view.message}" if view.message else ""))
+    return 0
