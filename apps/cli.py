@@ -25,15 +25,26 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a scene key, e.g. --set re=40 --set body.diameter=0.3")
     run.add_argument("--arch", default="auto", choices=("auto", "cpu", "cuda", "vulkan"))
     run.add_argument("--out", type=Path, default=None, help="folder for summary.json and forces.csv")
+    run.add_argument("--checkpoint-every", default=None, metavar="SECONDS|STEPS",
+                     help="write OUT/checkpoint.npz every so many wall seconds (600s, 10min) or steps (5000)")
+    run.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                     help="continue the run whose checkpoint is in DIR (only --set t_end=... may change)")
+    run.add_argument("--deterministic", action="store_true",
+                     help="fixed neighbour and spawn order: identical results from run to run (slower)")
     sub.add_parser("keys", help="list every scene key with its default")
     from .media_cli import add_render_parser, add_view_parser
     add_render_parser(sub)
     add_view_parser(sub)
+    from .validate_cli import add_validate_parser
+    add_validate_parser(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.command == "validate":
+        from .validate_cli import main_validate
+        return main_validate(args)
     if args.command in ("render", "view"):
         from .media_cli import main_render, main_view
         return main_render(args) if args.command == "render" else main_view(args)
@@ -47,9 +58,36 @@ def main(argv: list[str] | None = None) -> int:
                     value = getattr(value, part)
                 print(f"{key} = {value!r}")
             return 0
-        scene = load_scene(args.scene, parse_overrides(args.overrides))
+        from .headless import available_memory_bytes, estimate_memory_bytes, parse_checkpoint_every
+        checkpoint_every = parse_checkpoint_every(args.checkpoint_every)
+        resume_state = None
+        overrides = parse_overrides(args.overrides)
+        if args.resume is not None:
+            from taichi_sph.scene import scene_from_dict
+            from .checkpoint import CheckpointError, read_checkpoint
+            if args.scene is not None:
+                raise SceneError("--resume takes the scene from the checkpoint; give no scene file")
+            extra = sorted(set(overrides) - {"t_end"})
+            if extra:
+                raise SceneError(f"--resume: only t_end may change, not {', '.join(extra)}")
+            try:
+                header, resume_state = read_checkpoint(args.resume)
+            except CheckpointError as exc:
+                raise SceneError(str(exc)) from None
+            scene = scene_from_dict(header["scene"], overrides)
+            args.deterministic = args.deterministic or header.get("deterministic", False)
+            if args.out is None:
+                args.out = args.resume
+        else:
+            scene = load_scene(args.scene, overrides)
         from taichi_sph.geometry import build_layout
         build_layout(scene)   # geometry errors (spacing not dividing the box) before Taichi starts
+        need, have = estimate_memory_bytes(scene), available_memory_bytes()
+        if have is not None and need > have:
+            raise SceneError(f"dp: {scene.dp} needs about {need / 2**30:.1f} GiB of memory, "
+                             f"this machine has {have / 2**30:.1f} GiB available")
+        if checkpoint_every is not None and args.out is None:
+            raise SceneError("--checkpoint-every needs --out DIR (the checkpoint is written there)")
     except (SceneError, ValueError) as exc:
         print(f"taichi-sph: error: {exc}", file=sys.stderr)
         return 2
@@ -63,14 +101,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"taichi-sph run: {scene.name}, Re = {scene.reynolds:g}, dp = {scene.dp:g} m, "
           f"t_end = {scene.t_end:g} s, arch = {arch}", file=sys.stderr, flush=True)
     try:
-        summary = run_headless(scene, args.out, arch)
+        summary = run_headless(scene, args.out, arch, checkpoint_every=checkpoint_every,
+                               resume_state=resume_state, deterministic=args.deterministic)
     except RuntimeError as exc:   # capacity exceeded and similar: say what happened, in one line
         print(f"taichi-sph: error: {exc}", file=sys.stderr)
         return 3
     print(format_report(summary))
     if args.out is not None:
         print(f"wrote {args.out / 'summary.json'} and {args.out / 'forces.csv'}")
-    return 0 if summary["status"] == "ok" else 3
+    return {"ok": 0, "interrupted": 130}.get(summary["status"], 3)
 
 
 if __name__ == "__main__":

@@ -1,11 +1,14 @@
-"""The headless run: advance a scene to ``t_end``, show progress, report drag and write results.
+"""The headless run: advance a scene to ``t_end``, watch its stability, report drag, write results.
 
-Writes ``OUT/summary.json`` (coefficients, counts, timings and the resolved scene) and
-``OUT/forces.csv`` (time, fx, fy, cd, cl per recorded step).
+Writes ``OUT/summary.json`` (status, coefficients, counts, warnings, timings and the resolved
+scene), ``OUT/forces.csv`` (time, fx, fy, cd, cl per recorded step) and ``OUT/final_state.npz``,
+all atomically; with checkpointing also ``OUT/checkpoint.npz``. Ctrl-C or SIGTERM ends the run
+with a final checkpoint and a partial summary whose status is "interrupted".
 """
 from __future__ import annotations
 
 import math
+import signal
 import sys
 import time
 from pathlib import Path
@@ -16,89 +19,284 @@ from taichi_sph.diagnostics import coefficients, summarise_forces
 from taichi_sph.scene import Scene
 from taichi_sph.state import FLUID
 
+from .checkpoint import write_checkpoint
 from .outputs import write_forces_csv, write_json, write_npz
 
 
-CHECK_EVERY_STEPS = 100   # the run is advanced in chunks of this many steps, checked after each
+CHECK_EVERY_STEPS = 100   # full stability check (NumPy, every particle) after this many steps
+QUICK_CHECK_STEPS = 10    # cheap on-device check (density, speed, non-finite) after this many
+DENSITY_DIVERGED = 0.30   # |rho/rho0 - 1| that stops a run
+DENSITY_WARNING = 0.01
+MACH_WARNING = 0.1
+MACH_DIVERGED = 1.0
 
 
 class Diverged(RuntimeError):
     pass
 
 
+class Interrupted(Exception):
+    pass
+
+
+class StabilityMonitor:
+    """Checks the particle state every chunk and counts warnings.
+
+    Stops the run (:class:`Diverged`, with the step, time, particle and reason) on a non-finite
+    value, a density more than 30 % off rho0, a Mach number max|v|/c0 above 1, a fluid particle
+    outside the domain, or a time step above the acoustic limit h / (c_max + |v|_max) or above
+    sqrt(h / |a|_max) (four times the force limit 0.25 sqrt(h/|a|) of Monaghan 1992). Counts, per
+    check, the density deviations over 1 %, Mach numbers over 0.1, fluid particles inside the
+    body and time steps above the force limit; keeps the largest density deviation and Mach number.
+    """
+
+    def __init__(self, sim):
+        self.sim = sim
+        self.checks = 0
+        self.warnings = {"density_over_1pct": 0, "mach_over_0.1": 0, "penetrations": 0, "force_limit": 0}
+        self.max_density_error = 0.0
+        self.max_mach = 0.0
+        self.max_penetrating = 0
+
+    def _dt_hint(self) -> str:
+        """Which configured time-step limits dt exceeds (runs with force_dt), for the reason."""
+        scene, dt = self.sim.scene, self.sim.dt
+        over = [f"{dt / limit:.2g}x the {name} limit {limit:.3g} s" for name, limit in
+                (("CFL h/(2 c0)", scene.dt_cfl), ("viscous 0.125 h^2/nu", scene.dt_viscous),
+                 ("boundary viscous h^2/(16 beta nu)", scene.dt_boundary_viscous))
+                if limit is not None and dt > limit * 1.0000001]
+        return f"; dt {dt:.3g} s is {', '.join(over)}" if over else ""
+
+    def check(self) -> None:
+        try:
+            self._check()
+        except Diverged as exc:
+            raise Diverged(str(exc) + self._dt_hint()) from None
+
+    def quick_check(self) -> None:
+        """The on-device health pass; runs the full :meth:`check` (to name the particle and the
+        reason) as soon as it sees a non-finite value, a density beyond 30 % or Mach above 1."""
+        sim = self.sim
+        dev, speed, nonfinite = sim.state.health(sim.scene.fluid.rho0)
+        if nonfinite or dev > DENSITY_DIVERGED or speed > MACH_DIVERGED * sim.scene.c0:
+            self.check()
+
+    def _check(self) -> None:
+        sim, scene = self.sim, self.sim.scene
+        snap = sim.snapshot()
+        fluid = snap["kind"] == FLUID
+        x, v, rho = snap["x"], snap["v"], snap["rho"]
+        where = f"at step {sim.step_count} (t = {sim.time:.4g} s)"
+
+        def at(i):
+            return f"particle {i} at ({x[i][0]:.4g}, {x[i][1]:.4g})"
+
+        self.checks += 1
+        bad = ~np.isfinite(rho) | ~np.all(np.isfinite(v), axis=1) | ~np.all(np.isfinite(x), axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise Diverged(f"non-finite state {where}, {at(i)}")
+        if not fluid.any():
+            return
+        dev = np.where(fluid, np.abs(rho / scene.fluid.rho0 - 1.0), 0.0)
+        i_dev = int(np.argmax(dev))
+        self.max_density_error = max(self.max_density_error, float(dev[i_dev]))
+        if dev[i_dev] > DENSITY_DIVERGED:
+            raise Diverged(f"density {rho[i_dev]:.4g} kg/m^3 (more than 30 % off rho0) {where}, {at(i_dev)}")
+        speed = np.where(fluid, np.hypot(v[:, 0], v[:, 1]), 0.0)
+        i_v = int(np.argmax(speed))
+        mach = float(speed[i_v] / scene.c0)
+        self.max_mach = max(self.max_mach, mach)
+        if mach > MACH_DIVERGED:
+            raise Diverged(f"Mach number {mach:.3g} (|v| = {speed[i_v]:.4g} m/s, c0 = {scene.c0:.4g} m/s) {where}, {at(i_v)}")
+        lo, hi = sim.layout.box_lo, sim.layout.box_hi
+        outside = fluid & ((x[:, 0] < lo[0]) | (x[:, 0] > hi[0]) | (x[:, 1] < lo[1]) | (x[:, 1] > hi[1]))
+        if scene.has_walls:
+            outside |= fluid & ((x[:, 1] < 0.0) | (x[:, 1] > scene.domain.width))
+        if outside.any():
+            i = int(np.argmax(outside))
+            raise Diverged(f"fluid particle left the domain {where}, {at(i)}")
+        c_max = scene.c0 * float(np.max(np.where(fluid, rho / scene.fluid.rho0, 0.0))) ** (0.5 * (scene.fluid.gamma - 1))
+        dt_acoustic = scene.h / (c_max + speed[i_v])
+        if sim.dt > dt_acoustic:
+            raise Diverged(f"dt {sim.dt:.3g} s exceeds the acoustic limit h/(c_max + |v|_max) = {dt_acoustic:.3g} s {where}, "
+                           f"fastest {at(i_v)}")
+        acc = sim.state.acc.to_numpy()[: len(fluid)]
+        a = np.where(fluid, np.hypot(acc[:, 0], acc[:, 1]), 0.0)
+        i_a = int(np.argmax(a))
+        if a[i_a] > 0:
+            dt_force = 0.25 * math.sqrt(scene.h / a[i_a])
+            if sim.dt > 4.0 * dt_force:
+                raise Diverged(f"dt {sim.dt:.3g} s exceeds the force limit 0.25 sqrt(h/|a|) = {dt_force:.3g} s four times over "
+                               f"{where}, {at(i_a)} (|a| = {a[i_a]:.3g} m/s^2)")
+            if sim.dt > dt_force:
+                self.warnings["force_limit"] += 1
+        if dev[i_dev] > DENSITY_WARNING:
+            self.warnings["density_over_1pct"] += 1
+        if mach > MACH_WARNING:
+            self.warnings["mach_over_0.1"] += 1
+        if scene.has_body:
+            b = scene.body
+            inside = fluid & (np.hypot(x[:, 0] - b.center_x, x[:, 1] - b.center_y) < 0.5 * b.diameter)
+            count = int(np.count_nonzero(inside))
+            if count:
+                self.warnings["penetrations"] += 1
+                self.max_penetrating = max(self.max_penetrating, count)
+
+    def report(self) -> dict:
+        return {"checks": self.checks, "every_steps": CHECK_EVERY_STEPS, "quick_every_steps": QUICK_CHECK_STEPS, "warnings": dict(self.warnings),
+                "max_density_error": self.max_density_error, "max_mach": self.max_mach,
+                "max_particles_inside_body": self.max_penetrating}
+
+
 def check_state(sim) -> None:
-    """Stop a run that has diverged, saying at which step, where and why: a non-finite value, a
-    density more than 30 % off rho0, or a fluid particle outside the domain."""
-    snap = sim.snapshot()
-    scene = sim.scene
-    fluid = snap["kind"] == FLUID
-    x, rho = snap["x"], snap["rho"]
-    where = f"at step {sim.step_count} (t = {sim.time:.4g} s)"
-    bad = ~np.isfinite(rho) | ~np.all(np.isfinite(snap["v"]), axis=1) | ~np.all(np.isfinite(x), axis=1)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise Diverged(f"non-finite state {where}, particle at ({x[i][0]:.4g}, {x[i][1]:.4g})")
-    dev = np.where(fluid, np.abs(rho / scene.fluid.rho0 - 1.0), 0.0)
-    if dev.max() > 0.3:
-        i = int(np.argmax(dev))
-        raise Diverged(f"density {rho[i]:.4g} kg/m^3 (more than 30 % off rho0) {where}, "
-                       f"particle at ({x[i][0]:.4g}, {x[i][1]:.4g})")
-    lo, hi = sim.layout.box_lo, sim.layout.box_hi
-    outside = fluid & ((x[:, 0] < lo[0]) | (x[:, 0] > hi[0]) | (x[:, 1] < lo[1]) | (x[:, 1] > hi[1]))
-    if scene.has_walls:
-        outside |= fluid & ((x[:, 1] < 0.0) | (x[:, 1] > scene.domain.width))
-    if outside.any():
-        i = int(np.argmax(outside))
-        raise Diverged(f"fluid particle left the domain {where}, at ({x[i][0]:.4g}, {x[i][1]:.4g})")
+    """One stability check of ``sim`` (raises :class:`Diverged`)."""
+    StabilityMonitor(sim).check()
 
 
-def run_headless(scene: Scene, out: Path | None, arch: str, stream=sys.stderr) -> dict:
+def parse_checkpoint_every(text: str | None) -> tuple[str, float] | None:
+    """``"600s"`` / ``"10min"`` (wall-clock) or ``"5000"`` (steps) -> ("seconds"|"steps", value)."""
+    if text is None:
+        return None
+    t = text.strip().lower()
+    try:
+        if t.endswith("min"):
+            value, unit = float(t[:-3]) * 60.0, "seconds"
+        elif t.endswith("s"):
+            value, unit = float(t[:-1]), "seconds"
+        else:
+            value, unit = float(int(t)), "steps"
+    except ValueError:
+        raise ValueError(f"--checkpoint-every: expected SECONDS (e.g. 600s, 10min) or STEPS (e.g. 5000), got {text!r}") from None
+    if not value > 0:
+        raise ValueError(f"--checkpoint-every: must be positive, got {text!r}")
+    return unit, value
+
+
+class _TerminationHandler:
+    """SIGTERM raises :class:`Interrupted` in the main thread (Ctrl-C raises KeyboardInterrupt)."""
+
+    def __enter__(self):
+        self.previous = None
+        try:
+            self.previous = signal.signal(signal.SIGTERM, self._handle)
+        except ValueError:   # not the main thread
+            pass
+        return self
+
+    @staticmethod
+    def _handle(signum, frame):
+        raise Interrupted("SIGTERM")
+
+    def __exit__(self, *exc):
+        if self.previous is not None:
+            signal.signal(signal.SIGTERM, self.previous)
+        return False
+
+
+def run_headless(scene: Scene, out: Path | None, arch: str, stream=sys.stderr, *, checkpoint_every=None,
+                 resume_state: dict | None = None, deterministic: bool = False, stop_after_steps: int | None = None) -> dict:
+    """Run ``scene`` to its end time (or ``stop_after_steps``) and return the summary.
+
+    ``checkpoint_every``: ("seconds"|"steps", value) from :func:`parse_checkpoint_every`;
+    ``resume_state``: a state dict from :func:`taichi_sph_apps.checkpoint.read_checkpoint`.
+    """
     from taichi_sph.simulation import Simulation   # imports Taichi kernels; init_taichi came first
 
     wall_start = time.perf_counter()
-    sim = Simulation(scene)
+    sim = Simulation(scene, deterministic=deterministic)
+    if resume_state is not None:
+        sim.load_state_dict(resume_state)
     setup_s = time.perf_counter() - wall_start
     total_steps = int(math.ceil(scene.t_end / sim.dt - 1e-9))
-    chunk = CHECK_EVERY_STEPS
-    last_report = time.perf_counter()
-    run_start = time.perf_counter()
+    if stop_after_steps is not None:
+        total_steps = min(total_steps, int(stop_after_steps))
+    monitor = StabilityMonitor(sim)
+    last_report = last_checkpoint = run_start = time.perf_counter()
+    steps_at_start = sim.step_count
+    particle_steps_at_start = sim.particle_steps
+    last_checkpoint_step = sim.step_count
     status, reason = "ok", None
-    try:
-        while sim.step_count < total_steps:
-            sim.run_steps(min(chunk, total_steps - sim.step_count))
-            check_state(sim)
-            now = time.perf_counter()
-            every = scene.output.progress_every_s
-            if every > 0 and now - last_report >= every:
-                last_report = now
-                done = sim.step_count / total_steps
-                rate = sim.particle_steps / (now - run_start)
-                eta = (now - run_start) * (1 - done) / max(done, 1e-9)
-                print(f"  step {sim.step_count}/{total_steps} t = {sim.time:.3f} s  "
-                      f"particles {sim.particle_count}  {rate / 1e6:.2f} M particle-steps/s  "
-                      f"eta {eta:.0f} s", file=stream, flush=True)
-    except Diverged as exc:
-        status, reason = "diverged", str(exc)
-    except KeyboardInterrupt:
-        status, reason = "interrupted", f"interrupted at step {sim.step_count} (t = {sim.time:.4g} s)"
-    wall_s = time.perf_counter() - run_start
-    summary = build_summary(sim, scene, wall_s, setup_s, arch, status, reason)
-    if out is not None:
-        history = sim.force_history()
-        c = coefficients(history, scene.fluid.rho0, scene.u_ref, scene.l_ref)
-        write_forces_csv(out / "forces.csv", history["time"], history["fx"], history["fy"], c["cd"], c["cl"])
-        snap = sim.snapshot()
-        write_npz(out / "final_state.npz", {"x": snap["x"], "v": snap["v"], "rho": snap["rho"],
-                                            "kind": snap["kind"], "time": np.float64(sim.time)})
-        write_json(out / "summary.json", summary)
+    with _TerminationHandler():
+        try:
+            monitor.check()   # before the first step: a time step above the acoustic limit stops here
+            while sim.step_count < total_steps:
+                sim.run_steps(min(QUICK_CHECK_STEPS, total_steps - sim.step_count))
+                if sim.step_count % CHECK_EVERY_STEPS == 0 or sim.step_count >= total_steps:
+                    monitor.check()
+                else:
+                    monitor.quick_check()
+                    continue
+                now = time.perf_counter()
+                if out is not None and checkpoint_every is not None:
+                    unit, every = checkpoint_every
+                    due = (now - last_checkpoint >= every) if unit == "seconds" else (sim.step_count - last_checkpoint_step >= every)
+                    if due:
+                        write_checkpoint(out, sim)
+                        last_checkpoint, last_checkpoint_step = now, sim.step_count
+                every = scene.output.progress_every_s
+                if every > 0 and now - last_report >= every:
+                    last_report = now
+                    done = (sim.step_count - steps_at_start) / max(1, total_steps - steps_at_start)
+                    rate = (sim.particle_steps - particle_steps_at_start) / (now - run_start)
+                    eta = (now - run_start) * (1 - done) / max(done, 1e-9)
+                    print(f"  step {sim.step_count}/{total_steps} t = {sim.time:.3f} s  "
+                          f"particles {sim.particle_count}  {rate / 1e6:.2f} M particle-steps/s  "
+                          f"eta {eta:.0f} s", file=stream, flush=True)
+        except Diverged as exc:
+            status, reason = "diverged", str(exc)
+        except (KeyboardInterrupt, Interrupted) as exc:
+            what = "SIGTERM" if isinstance(exc, Interrupted) else "Ctrl-C"
+            status, reason = "interrupted", f"{what} at step {sim.step_count} (t = {sim.time:.4g} s)"
+        with _IgnoreTermination():   # the results below are written even if a second signal comes
+            wall_s = time.perf_counter() - run_start
+            if status == "interrupted" and out is not None:
+                write_checkpoint(out, sim)
+                reason += f"; checkpoint written, continue with --resume {out}"
+            elif status == "ok" and out is not None and checkpoint_every is not None:
+                write_checkpoint(out, sim)
+            summary = build_summary(sim, scene, wall_s, setup_s, arch, status, reason, monitor,
+                                    sim.particle_steps - particle_steps_at_start)
+            summary["resumed_from_step"] = steps_at_start if resume_state is not None else None
+            if out is not None:
+                write_outputs(out, sim, summary)
     return summary
 
 
-def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, status: str, reason) -> dict:
+class _IgnoreTermination:
+    def __enter__(self):
+        self.saved = []
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self.saved.append((sig, signal.signal(sig, signal.SIG_IGN)))
+            except ValueError:
+                pass
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self.saved:
+            signal.signal(sig, handler)
+        return False
+
+
+def write_outputs(out: Path, sim, summary: dict) -> None:
+    scene = sim.scene
+    history = sim.force_history()
+    c = coefficients(history, scene.fluid.rho0, scene.u_ref, scene.l_ref)
+    write_forces_csv(out / "forces.csv", history["time"], history["fx"], history["fy"], c["cd"], c["cl"])
+    snap = sim.snapshot()
+    write_npz(out / "final_state.npz", {"x": snap["x"], "v": snap["v"], "rho": snap["rho"],
+                                        "kind": snap["kind"], "time": np.float64(sim.time)})
+    write_json(out / "summary.json", summary)
+
+
+def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, status: str, reason,
+                  monitor: StabilityMonitor | None = None, particle_steps: int | None = None) -> dict:
     history = sim.force_history()
     c = coefficients(history, scene.fluid.rho0, scene.u_ref, scene.l_ref)
     forces = summarise_forces(c, scene.output.average_window, scene.l_ref, scene.u_ref)
     counts = sim.counts()
+    done = sim.particle_steps if particle_steps is None else particle_steps
     return {
         "status": status,
         "reason": reason,
@@ -112,13 +310,35 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
         "sim_time_s": sim.time,
         "wall_time_s": wall_s,
         "setup_time_s": setup_s,
-        "particle_steps_per_second": sim.particle_steps / wall_s if wall_s > 0 else None,
+        "particle_steps_per_second": done / wall_s if wall_s > 0 else None,
         "arch": arch,
+        "deterministic": sim.deterministic,
+        "stability": monitor.report() if monitor is not None else None,
         "active_terms": sim.active_terms(),
         "derived": {"h": scene.h, "c0": scene.c0, "nu": scene.viscosity, "re": scene.reynolds,
-                    "alpha": scene.alpha, "boundary_K": scene.boundary_K, "mass": scene.particle_mass, "row_spacing": scene.row_spacing},
+                    "alpha": scene.alpha, "boundary_K": scene.boundary_K, "mass": scene.particle_mass,
+                    "row_spacing": scene.row_spacing, "dt_cfl": scene.dt_cfl, "dt_viscous": scene.dt_viscous,
+                    "dt_boundary_viscous": scene.dt_boundary_viscous},
         "scene": scene.to_dict(),
     }
+
+
+def estimate_memory_bytes(scene: Scene) -> int:
+    """Rough memory a run needs: particle capacity times about 400 bytes (records, their sort
+    copy, per-step scratch, NumPy copies at check time), plus the Taichi runtime."""
+    d = scene.domain
+    particles = d.length * d.width / (scene.dp * scene.row_spacing) * 1.3 + 1e4
+    return int(particles * 400 + 300e6)
+
+
+def available_memory_bytes() -> int | None:
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
 
 
 def format_report(summary: dict) -> str:
@@ -140,4 +360,10 @@ def format_report(summary: dict) -> str:
         f"wall time   {summary['wall_time_s']:.1f} s on {summary['arch']}, "
         f"{num(summary['particle_steps_per_second'], '{:.3g}')} particle-steps/s",
     ]
+    stab = summary.get("stability")
+    if stab:
+        w = stab["warnings"]
+        lines.append(f"stability   max |rho/rho0 - 1| {100 * stab['max_density_error']:.2f} %, max Mach {stab['max_mach']:.3f}; "
+                     f"warnings in {stab['checks']} checks: density > 1 % {w['density_over_1pct']}, Mach > 0.1 {w['mach_over_0.1']}, "
+                     f"penetrations {w['penetrations']}, force limit {w['force_limit']}")
     return "\n".join(lines)

@@ -135,7 +135,18 @@ def evaluate(cases, results: dict, out: Path) -> dict:
 
     def base(case):
         s = results.get(case.name, {})
-        return {"case": case.name, "status": s.get("status", "missing"), "reason": s.get("reason"),
+        status = s.get("status", "missing")
+        reason = s.get("reason")
+        if case.meta.get("skip"):
+            status, reason = "not run", case.meta["skip"]
+            try:   # an earlier attempt left in the case folder, e.g. at a larger time step
+                import json
+                earlier = json.loads((out / "cases" / case.name / "summary.json").read_text())
+                reason += (f"; an earlier attempt at dt = {earlier.get('dt_s', 0):.3g} s ended "
+                           f"{earlier.get('status')}: {earlier.get('reason')}")
+            except (OSError, ValueError):
+                pass
+        return {"case": case.name, "status": status, "reason": reason,
                 "wall_time_s": s.get("wall_time_s"), "particles": s.get("particles"), "steps": s.get("steps"),
                 "arch": s.get("arch"), "particle_steps_per_second": s.get("particle_steps_per_second"),
                 "active_terms": s.get("active_terms"), **case.meta}
@@ -438,12 +449,29 @@ def render_report(data: dict, machine: str, revision: str, quick: bool, plots: l
             f"{_num(r.get('st'), '{:.4f}')} | {_num(r['st_williamson'], '{:.4f}')} | {_pct(r['err_st'])} | {_num(r.get('cl_amplitude'))} | "
             f"{_num(r.get('wake_length'), '{:.2f}')} | {'–' if not wl else f'{wl[0]}–{wl[1]}'} | {_pct(r.get('err_wake'))} | {r['status']} | {_num(r['wall_time_s'], '{:.0f}')} |")
     add("")
+    unfinished = [r for r in _all_rows(data) if r.get("status") != "ok"]
+    if unfinished:
+        add("## Cases that did not finish")
+        add("")
+        for r in unfinished:
+            add(f"- `{r['case']}`: {r['status']}" + (f" ({r['reason']})" if r.get("reason") else ""))
+        add("")
     add("## 5. Where the method misses")
     add("")
     for line in misses(data):
         add(f"- {line}")
     add("")
     return "\n".join(L)
+
+
+def _all_rows(data: dict) -> list[dict]:
+    rows = list(data["paper_table"]) + list(data["unbounded"])
+    for block in data["ladder"].values():
+        rows += block["levels"]
+    for group in ("poiseuille", "taylor_green"):
+        for b in data.get(group, {}).values():
+            rows += b["levels"]
+    return rows
 
 
 def misses(data: dict) -> list[str]:
@@ -458,7 +486,8 @@ def misses(data: dict) -> list[str]:
         if r["re"] >= 60 and r.get("status") == "ok" and r.get("st") is None:
             out.append(f"Re {r['re']}: no shedding detected where the wake should shed.")
     for re_, block in data["ladder"].items():
-        finest = block["levels"][-1] if block["levels"] else None
+        finished = [r for r in block["levels"] if r.get("err_cd") is not None]
+        finest = finished[-1] if finished else None
         if finest and finest.get("err_cd") is not None:
             out.append(f"Free-slip channel, Re {re_}: at D/dp = {finest['d_over_dp']:g} C_D is {_pct(finest['err_cd'])} "
                        f"from the OpenFOAM reference" + (f", St {_pct(finest['err_st'])}" if finest.get("err_st") is not None else "") + ".")

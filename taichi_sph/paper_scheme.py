@@ -29,8 +29,9 @@ from .terms import (artificial_viscosity_ij, boundary_repulsion_ib, continuity_i
 class PaperScheme:
     """Rates, Shepard filter and Verlet update of the paper's method for one scene."""
 
-    def __init__(self, scene, state, grid, has_walls: bool, has_body: bool):
+    def __init__(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool = False):
         self.state, self.grid = state, grid
+        self.deterministic = bool(deterministic)
         f, s, b = scene.fluid, scene.sph, scene.boundary
         self.h = float(scene.h)
         self.inv_h = 1.0 / self.h
@@ -246,6 +247,7 @@ class PaperScheme:
         update becomes a forward step over 2 dt, stable for 2 dt lambda < 2).
         """
         p = ti.static(self.state.p)
+        ti.loop_config(serialize=self.deterministic)   # inflow spawns append in a fixed order
         for i in range(self.state.count[None]):
             kind = p.kind[i]
             if kind == FLUID:

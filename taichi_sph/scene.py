@@ -99,6 +99,7 @@ class Scene:
     dp: float = 0.02             # initial particle spacing [m]
     t_end: float = 40.0          # simulated end time [s]
     dt: float = 0.0              # time step [s]; 0 = from the CFL condition
+    force_dt: bool = False       # accept dt / courant above the stable limits (stability studies only)
     scheme: str = "paper"        # numerical scheme
     name: str = "paper_cylinder"
     domain: Domain = field(default_factory=Domain)
@@ -403,6 +404,10 @@ def check_consistency(scene: Scene) -> None:
             raise SceneError(f"start.initial_flow: taylor_green needs a square box "
                              f"(domain.length {d.length} != domain.width {d.width})")
     dt = scene.time_step
+    if scene.t_end < dt:
+        raise SceneError(f"t_end: {scene.t_end} is shorter than one time step ({dt:.3g})")
+    if scene.force_dt:
+        return
     if dt > scene.dt_cfl * 1.0000001 and scene.dt > 0:
         raise SceneError(f"dt: {dt:.3g} exceeds the CFL limit h/(2c) = {scene.dt_cfl:.3g}")
     if scene.sph.courant > 1.0:
@@ -412,8 +417,6 @@ def check_consistency(scene: Scene) -> None:
     wall = scene.dt_boundary_viscous
     if wall is not None and dt > wall * 1.0000001:
         raise SceneError(f"dt: {dt:.3g} exceeds the boundary viscous limit h^2/(16 beta (m_b/m) nu) = {wall:.3g}")
-    if scene.t_end < dt:
-        raise SceneError(f"t_end: {scene.t_end} is shorter than one time step ({dt:.3g})")
 
 
 def parse_overrides(items: list[str]) -> dict[str, str]:
@@ -445,3 +448,11 @@ def load_scene(path: str | Path | None = None, overrides: dict[str, Any] | None 
         explicit.add(key)
     return _apply(flat, explicit)
 
+
+
+def scene_from_dict(data: dict[str, Any], overrides: dict[str, Any] | None = None) -> Scene:
+    """Rebuild a scene from :meth:`Scene.to_dict` (e.g. a checkpoint's), with optional overrides;
+    every value is checked again as if it came from a file."""
+    flat = _flatten(data)
+    flat.update(overrides or {})
+    return _apply(flat, set(overrides or {}))

@@ -35,7 +35,9 @@ class Simulation:
                              periodic=periodic, deterministic=deterministic)
         has_walls = layout.count(WALL) > 0
         self.has_body = layout.count(BODY) > 0
-        self.scheme = SCHEMES[scene.scheme](scene, self.state, self.grid, has_walls, self.has_body)
+        self.deterministic = bool(deterministic)
+        self.scheme = SCHEMES[scene.scheme](scene, self.state, self.grid, has_walls, self.has_body,
+                                            deterministic=self.deterministic)
         self.dt = float(scene.time_step)
         # start-up damping: v *= exp(-dt / tau) per step, tau = 1 / omega of the slowest acoustic
         # mode across the domain (W / (pi c0)), i.e. critical damping of that mode
@@ -108,6 +110,29 @@ class Simulation:
                 "fx_pressure": data[:, 0], "fy_pressure": data[:, 1],
                 "fx_viscous": data[:, 2], "fy_viscous": data[:, 3],
                 "fx": data[:, 0] + data[:, 2], "fy": data[:, 1] + data[:, 3]}
+
+    # ---- restart ------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Everything a restart needs: the live particle records (inflow and outflow buffers
+        included), the step and particle-step counters (the time, the Shepard/Euler cadence and
+        the ramp follow from the step) and the force history so far."""
+        history = self.force_history()
+        return {"records": self.state.records(), "step_count": self.step_count,
+                "particle_steps": self.particle_steps, "dt": self.dt,
+                "history_steps": history["step"],
+                "history": np.stack([history["fx_pressure"], history["fy_pressure"],
+                                     history["fx_viscous"], history["fy_viscous"]], axis=1)}
+
+    def load_state_dict(self, data: dict) -> None:
+        """Continue from :meth:`state_dict` of a simulation of the same scene."""
+        if abs(float(data["dt"]) - self.dt) > 1e-12 * self.dt:
+            raise ValueError(f"checkpoint time step {float(data['dt']):.6g} s differs from this scene's {self.dt:.6g} s")
+        self.state.restore(data["records"])
+        self.step_count = int(data["step_count"])
+        self.particle_steps = int(data["particle_steps"])
+        self._pending = []
+        self._history_steps = [int(s) for s in data["history_steps"]]
+        self._history_chunks = [np.asarray(data["history"], dtype=np.float64).reshape(-1, 4)]
 
     def active_terms(self) -> list[str]:
         return self.scheme.active_terms()

@@ -43,6 +43,7 @@ class ParticleState:
         self.acc = ti.Vector.field(2, ti.f32, shape=self.capacity)
         self.drho = ti.field(ti.f32, shape=self.capacity)
         self.xsph = ti.Vector.field(2, ti.f32, shape=self.capacity)
+        self._health_out = ti.field(ti.f32, shape=3)     # see health()
 
     def load(self, x: np.ndarray, v: np.ndarray, rho: np.ndarray, kind: np.ndarray) -> None:
         n = len(x)
@@ -60,6 +61,49 @@ class ParticleState:
         self.p.rho.from_numpy(rho)
         self.p.rho_prev.from_numpy(rho)
         self.p.kind.from_numpy(kind)
+        self.count[None] = n
+        self.overflow[None] = 0
+
+    @ti.kernel
+    def _health(self, rho0: ti.f32, out: ti.template()):
+        out[0] = 0.0
+        out[1] = 0.0
+        out[2] = 0.0
+        for i in range(self.count[None]):
+            if self.p.kind[i] == FLUID:
+                rho = self.p.rho[i]
+                v = self.p.v[i]
+                finite = (rho == rho) and (v.x == v.x) and (v.y == v.y) and ti.abs(rho) < 1e30 \
+                    and ti.abs(v.x) < 1e30 and ti.abs(v.y) < 1e30
+                if finite:
+                    ti.atomic_max(out[0], ti.abs(rho / rho0 - 1.0))
+                    ti.atomic_max(out[1], v.dot(v))
+                else:
+                    out[2] += 1.0
+
+    def health(self, rho0: float) -> tuple[float, float, int]:
+        """(max |rho/rho0 - 1|, max |v|, number of non-finite fluid particles), one cheap pass."""
+        self._health(rho0, self._health_out)
+        out = self._health_out.to_numpy()
+        return float(out[0]), float(np.sqrt(out[1])), int(out[2])
+
+    def records(self) -> dict[str, np.ndarray]:
+        """Every persistent field of the live particles, for a restartable checkpoint."""
+        n = self.count[None]
+        return {name: getattr(self.p, name).to_numpy()[:n] for name in RECORD}
+
+    def restore(self, records: dict[str, np.ndarray]) -> None:
+        """Inverse of :meth:`records`: the live particles exactly as saved, the rest DEAD."""
+        n = len(records["kind"])
+        if n > self.capacity:
+            raise ValueError(f"{n} particles exceed the capacity {self.capacity}")
+        for name in RECORD:
+            field = getattr(self.p, name)
+            data = field.to_numpy()
+            data[:n] = records[name]
+            if name == "kind":
+                data[n:] = DEAD
+            field.from_numpy(data)
         self.count[None] = n
         self.overflow[None] = 0
 

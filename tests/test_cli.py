@@ -58,7 +58,7 @@ def test_divergence_is_caught_with_place_and_reason():
     i = int(np.argmax(kinds == 0))
     rho[i] = 1500.0
     sim.state.p.rho.from_numpy(rho)
-    with pytest.raises(Diverged, match=r"density 1500 .* at step 3 .*particle at"):
+    with pytest.raises(Diverged, match=rf"density 1500 .* at step 3 .*particle {i} at"):
         check_state(sim)
     rho[i] = np.nan
     sim.state.p.rho.from_numpy(rho)

@@ -1,0 +1,72 @@
+"""Restartable checkpoints: one ``checkpoint.npz`` per run folder, written atomically.
+
+The file holds every persistent particle field of the live particles (fluid, walls, body, inflow
+and outflow buffers), the step and particle-step counters, the time step, the force history and
+the resolved scene, with a SHA-256 of every array in a JSON header. A truncated or altered file
+is refused with a one-line :class:`CheckpointError`.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from .outputs import write_npz
+
+FORMAT = "taichi_sph-checkpoint"
+VERSION = 1
+NAME = "checkpoint.npz"
+
+
+class CheckpointError(RuntimeError):
+    pass
+
+
+def _digest(array: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(array).tobytes()).hexdigest()
+
+
+def write_checkpoint(folder: Path, sim) -> Path:
+    data = sim.state_dict()
+    arrays = {f"rec_{k}": v for k, v in data["records"].items()}
+    arrays["history_steps"] = np.asarray(data["history_steps"], dtype=np.int64)
+    arrays["history"] = np.asarray(data["history"], dtype=np.float64)
+    header = {"format": FORMAT, "version": VERSION, "scene": sim.scene.to_dict(),
+              "step_count": int(data["step_count"]), "particle_steps": int(data["particle_steps"]),
+              "dt": float(data["dt"]), "time_s": float(sim.time), "deterministic": bool(sim.deterministic),
+              "checksums": {k: _digest(v) for k, v in arrays.items()}}
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    path = Path(folder) / NAME
+    write_npz(path, arrays)
+    return path
+
+
+def read_checkpoint(folder: Path) -> tuple[dict, dict]:
+    """(header, state dict for Simulation.load_state_dict); CheckpointError if unusable."""
+    path = Path(folder) / NAME if Path(folder).is_dir() else Path(folder)
+    if not path.exists():
+        raise CheckpointError(f"no checkpoint at {path}")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise CheckpointError(f"checkpoint {path} is unreadable (truncated or corrupted: {exc})") from None
+    try:
+        header = json.loads(bytes(arrays.pop("header")).decode())
+    except (KeyError, ValueError, UnicodeDecodeError):
+        raise CheckpointError(f"checkpoint {path} has no valid header") from None
+    if header.get("format") != FORMAT or header.get("version") != VERSION:
+        raise CheckpointError(f"checkpoint {path} is not a {FORMAT} version {VERSION} file")
+    sums = header.get("checksums", {})
+    if set(sums) != set(arrays):
+        raise CheckpointError(f"checkpoint {path} is incomplete (arrays {sorted(set(sums) ^ set(arrays))})")
+    for name, array in arrays.items():
+        if _digest(array) != sums[name]:
+            raise CheckpointError(f"checkpoint {path} is corrupted (checksum of {name} does not match)")
+    records = {k[4:]: v for k, v in arrays.items() if k.startswith("rec_")}
+    state = {"records": records, "step_count": header["step_count"], "particle_steps": header["particle_steps"],
+             "dt": header["dt"], "history_steps": arrays["history_steps"], "history": arrays["history"]}
+    return header, state

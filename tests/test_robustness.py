@@ -1,0 +1,119 @@
+"""Stability monitor, forced time steps, checkpoints, resume and interruption, at toy size."""
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import small_scene
+from taichi_sph_apps.checkpoint import CheckpointError, read_checkpoint, write_checkpoint
+from taichi_sph_apps.headless import run_headless
+
+# a gentle toy start: at dp = 0.05 a ramp to U in 200 steps (0.75 s) pulls fluid through the wall
+# at the inlet corners by t = 0.55 s (measured); 800 steps (3 s) runs clean
+GENTLE = {"start.ramp_steps": 800}
+
+
+def test_forced_time_step_four_times_the_limit_is_stopped_before_the_first_step(tmp_path):
+    scene = small_scene(force_dt="true", dt=4 * 0.00375, t_end=1.0)
+    summary = run_headless(scene, tmp_path, "cpu")
+    assert summary["status"] == "diverged"
+    assert summary["steps"] == 0 and "acoustic limit" in summary["reason"] and "4x the CFL" in summary["reason"]
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "diverged"
+
+
+def test_forced_time_step_twice_the_limit_diverges_with_step_particle_and_cause(tmp_path):
+    scene = small_scene(force_dt="true", dt=2 * 0.00375, t_end=1.0)
+    summary = run_headless(scene, None, "cpu")
+    assert summary["status"] == "diverged"
+    reason = summary["reason"]
+    assert "at step" in reason and "particle" in reason and "2x the CFL" in reason
+    assert summary["steps"] <= 30          # stopped within a few quick checks, not after 100 steps
+
+
+def test_stable_run_reports_its_warnings(tmp_path):
+    summary = run_headless(small_scene(t_end=0.4, **GENTLE), None, "cpu")
+    stab = summary["stability"]
+    assert summary["status"] == "ok" and stab["checks"] >= 2
+    assert 0.0 < stab["max_density_error"] < 0.3 and 0.0 <= stab["max_mach"] < 0.2
+    assert set(stab["warnings"]) == {"density_over_1pct", "mach_over_0.1", "penetrations", "force_limit"}
+
+
+def _records(sim):
+    return sim.state.records()
+
+
+def test_checkpoint_resume_reproduces_the_run_exactly_in_deterministic_mode(tmp_path):
+    from taichi_sph.simulation import Simulation
+    scene = small_scene(t_end=1.0, **GENTLE)
+    straight = Simulation(scene, deterministic=True)
+    straight.run_steps(120)
+    first = Simulation(scene, deterministic=True)
+    first.run_steps(60)
+    write_checkpoint(tmp_path, first)
+    header, state = read_checkpoint(tmp_path)
+    assert header["step_count"] == 60
+    resumed = Simulation(scene, deterministic=True)
+    resumed.load_state_dict(state)
+    resumed.run_steps(60)
+    a, b = _records(straight), _records(resumed)
+    assert a["kind"].shape == b["kind"].shape
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    ha, hb = straight.force_history(), resumed.force_history()
+    np.testing.assert_array_equal(ha["step"], hb["step"])
+    np.testing.assert_allclose(ha["fx"], hb["fx"], rtol=1e-9, atol=1e-12)
+
+
+def test_corrupted_or_truncated_checkpoint_is_refused(tmp_path):
+    from taichi_sph.simulation import Simulation
+    sim = Simulation(small_scene(t_end=0.2))
+    sim.run_steps(5)
+    path = write_checkpoint(tmp_path, sim)
+    raw = path.read_bytes()
+    path.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(CheckpointError, match="unreadable"):
+        read_checkpoint(tmp_path)
+    # a complete file with one array altered: caught by its checksum
+    write_checkpoint(tmp_path, sim)
+    with np.load(path) as npz:
+        arrays = {k: npz[k].copy() for k in npz.files}
+    arrays["rec_rho"][0] += 1.0
+    np.savez(path, **arrays)
+    with pytest.raises(CheckpointError, match="checksum of rec_rho"):
+        read_checkpoint(tmp_path)
+    from taichi_sph_apps.cli import main
+    assert main(["run", "--resume", str(tmp_path), "--arch", "cpu"]) == 2
+
+
+def _cli(*args):
+    return [sys.executable, "-m", "taichi_sph_apps.cli", "run", *args]
+
+
+def test_sigterm_writes_a_checkpoint_and_resume_ends_with_the_same_drag(tmp_path):
+    common = ["--set", "dp=0.05", "--set", "start.damping_steps=40", "--set", "start.ramp_steps=800",
+              "--set", "t_end=1.2", "--set", "output.progress_every_s=0.2", "--arch", "cpu", "--deterministic"]
+    straight = tmp_path / "straight"
+    subprocess.run(_cli(*common, "--out", str(straight)), check=True, capture_output=True, timeout=300)
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(_cli(*common, "--out", str(killed), "--checkpoint-every", "100"),
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    deadline = time.time() + 240
+    while time.time() < deadline:          # wait for the first progress line, then terminate
+        line = proc.stderr.readline()
+        if "step" in line and "particles" in line:
+            break
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, out
+    partial = json.loads((killed / "summary.json").read_text())
+    assert partial["status"] == "interrupted" and "--resume" in partial["reason"]
+    assert (killed / "checkpoint.npz").exists()
+    subprocess.run(_cli("--resume", str(killed), "--arch", "cpu"), check=True, capture_output=True, timeout=300)
+    a = json.loads((straight / "summary.json").read_text())
+    b = json.loads((killed / "summary.json").read_text())
+    assert b["status"] == "ok" and b["resumed_from_step"] == partial["steps"] and b["steps"] == a["steps"]
+    assert b["cd"] == pytest.approx(a["cd"], rel=1e-6)
