@@ -37,6 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_view_parser(sub)
     from .validate_cli import add_validate_parser
     add_validate_parser(sub)
+    from .stability import add_stability_parser
+    add_stability_parser(sub)
     return parser
 
 
@@ -45,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "validate":
         from .validate_cli import main_validate
         return main_validate(args)
+    if args.command == "stability":
+        from .stability import main_stability
+        return main_stability(args)
     if args.command in ("render", "view"):
         from .media_cli import main_render, main_view
         return main_render(args) if args.command == "render" else main_view(args)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from taichi_sph.scene import load_scene
 
-SCENES = Path(__file__).resolve().parent.parent / "assets" / "scenes"
+SCENES = Path(__import__("taichi_sph_scenes").__file__).resolve().parent   # assets/scenes, installed
 PAPER_RES = (20, 30, 40, 60, 80, 100)
 LADDER_RES = (20, 40, 100)
 SHEDDING_RE = 60   # from this Re on, runs are longer so that St has enough periods

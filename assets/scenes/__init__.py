@@ -1,0 +1,1 @@
+"""The scene files of assets/scenes, installed as package data."""
