@@ -16,6 +16,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"taichi-sph: error: {message}\n")
 
 
+def _check_writable(folder: Path) -> None:
+    """--out must be a folder we can create and write into (checked before the run, not after)."""
+    if folder.exists() and not folder.is_dir():
+        raise SceneError(f"--out: {folder} exists and is not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise SceneError(f"--out: cannot write into {folder} ({exc.strerror})") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="taichi-sph", description="Weakly compressible SPH of flow past bodies (Taichi).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -91,6 +104,8 @@ def main(argv: list[str] | None = None) -> int:
         if have is not None and need > have:
             raise SceneError(f"dp: {scene.dp} needs about {need / 2**30:.1f} GiB of memory, "
                              f"this machine has {have / 2**30:.1f} GiB available")
+        if args.out is not None:
+            _check_writable(args.out)
         if checkpoint_every is not None and args.out is None:
             raise SceneError("--checkpoint-every needs --out DIR (the checkpoint is written there)")
     except (SceneError, ValueError) as exc:

@@ -203,6 +203,8 @@ def run_headless(scene: Scene, out: Path | None, arch: str, stream=sys.stderr, *
     """
     from taichi_sph.simulation import Simulation   # imports Taichi kernels; init_taichi came first
 
+    for warning in scene.start_up_warnings():
+        print(f"taichi-sph: warning: {warning}", file=stream, flush=True)
     wall_start = time.perf_counter()
     sim = Simulation(scene, deterministic=deterministic)
     if resume_state is not None:
@@ -314,6 +316,7 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
         "arch": arch,
         "deterministic": sim.deterministic,
         "stability": monitor.report() if monitor is not None else None,
+        "start_up_warnings": scene.start_up_warnings(),
         "active_terms": sim.active_terms(),
         "derived": {"h": scene.h, "c0": scene.c0, "nu": scene.viscosity, "re": scene.reynolds,
                     "alpha": scene.alpha, "boundary_K": scene.boundary_K, "mass": scene.particle_mass,

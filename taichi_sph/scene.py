@@ -182,6 +182,33 @@ class Scene:
         return 2.0 * self.fluid.rho0 * self.boundary_K
 
     @property
+    def ramp_inlet_pressure(self) -> float:
+        """Inlet overpressure [Pa] that accelerating the fluid column takes at the steepest point of
+        the start-up ramp: rho0 L a_max, a_max = pi U / (2 T) for the cosine ramp (U / T linear),
+        T = ramp_steps dt. 0 without an inflow or ramp."""
+        if not self.has_inflow or self.start.ramp_steps <= 0:
+            return 0.0
+        duration = self.start.ramp_steps * self.time_step
+        peak = math.pi / 2.0 if self.start.ramp_shape == "cosine" else 1.0
+        return self.fluid.rho0 * self.domain.length * peak * self.u_ref / duration
+
+    @property
+    def wall_pressure_margin(self) -> float:
+        """Pressure [Pa] the Monaghan-Kajtar walls hold beyond P_b: measured about 5.5 rho0 K in
+        total at the dp/2 gap (see background_pressure), so 5.5 rho0 K - P_b."""
+        return 5.5 * self.fluid.rho0 * self.boundary_K - self.background_pressure
+
+    def start_up_warnings(self) -> list[str]:
+        """Conditions known to make a run fail, which are not input errors."""
+        out = []
+        if self.has_inflow and self.has_walls and self.ramp_inlet_pressure > 0.5 * self.wall_pressure_margin:
+            out.append(f"start.ramp_steps: the ramp is fast: accelerating the fluid column needs about "
+                       f"{self.ramp_inlet_pressure:.0f} Pa at the inlet, more than half of the "
+                       f"{self.wall_pressure_margin:.0f} Pa the walls hold beyond P_b; fluid may be pushed "
+                       f"through the walls at the inlet corners (measured with a 3 s ramp in the 5 m channel)")
+        return out
+
+    @property
     def has_body(self) -> bool:
         return self.body.shape != "none"
 
@@ -386,6 +413,10 @@ def check_consistency(scene: Scene) -> None:
             raise SceneError(f"dp: {scene.dp} does not resolve the body (body.diameter / dp = "
                              f"{b.diameter / scene.dp:.2f}, need >= 4)")
         margin = 2 * scene.h
+        room = min(d.length, d.width if scene.has_walls else d.length)
+        if b.diameter + 2 * margin > room:
+            raise SceneError(f"body.diameter: {b.diameter} does not fit in the {d.length} x {d.width} domain "
+                             f"with a kernel support of fluid around it (at most {room - 2 * margin:.4g})")
         if not (r + margin <= b.center_x <= d.length - r - margin):
             raise SceneError(f"body.center_x: {b.center_x} puts the body outside the fluid "
                              f"(allowed {r + margin:.4g} .. {d.length - r - margin:.4g})")

@@ -117,3 +117,34 @@ def test_sigterm_writes_a_checkpoint_and_resume_ends_with_the_same_drag(tmp_path
     b = json.loads((killed / "summary.json").read_text())
     assert b["status"] == "ok" and b["resumed_from_step"] == partial["steps"] and b["steps"] == a["steps"]
     assert b["cd"] == pytest.approx(a["cd"], rel=1e-6)
+
+
+BAD_INPUTS = [
+    ["--set", "dp=-1"], ["--set", "dp=nan"], ["--set", "re=0"], ["--set", "t_end=-1"], ["--set", "dt=1"],
+    ["--set", "no_such_key=1"], ["--set", "body.center_x=100"], ["--set", "body.diameter=10"],
+    ["--set", "domain.length=5.01"], ["--set", "sph.courant=2"], ["--set", "sph.shepard_every=1.5"],
+    ["--set", "inflow.profile=weird"], ["--set", "dp=1e-5"], ["--set", "re"], ["--set", "=3"],
+    ["--set", "dp=0.05", "--set", "nu=0.01", "--set", "re=30"], ["--checkpoint-every", "abc", "--out", "x"],
+    ["--checkpoint-every", "-5", "--out", "x"], ["--checkpoint-every", "100"], ["--resume", "/nonexistent"],
+    ["--resume", "/nonexistent", "--set", "re=40"], ["/nonexistent.toml"], ["--arch", "opengl"],
+]
+
+
+@pytest.mark.parametrize("args", BAD_INPUTS, ids=lambda a: " ".join(a))
+def test_bad_run_input_is_one_line_and_exit_2(args, capsys, tmp_path, monkeypatch):
+    from taichi_sph_apps.cli import main
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(["run", *args])
+    except SystemExit as exc:      # argparse errors exit through SystemExit(2)
+        code = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("taichi-sph: error:"), err
+
+
+def test_out_that_is_a_file_is_refused(tmp_path, capsys):
+    from taichi_sph_apps.cli import main
+    target = tmp_path / "a_file"
+    target.write_text("x")
+    assert main(["run", "--set", "dp=0.05", "--set", "t_end=0.01", "--out", str(target)]) == 2
+    assert "is not a folder" in capsys.readouterr().err
