@@ -40,6 +40,9 @@ def machine_description() -> str:
 
 
 def git_revision() -> str:
+    """``git describe`` of the checkout, or $TAICHI_SPH_REVISION for a copy of the code outside git."""
+    if os.environ.get("TAICHI_SPH_REVISION"):
+        return os.environ["TAICHI_SPH_REVISION"]
     try:
         out = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True,
                              cwd=Path(__file__).resolve().parent, timeout=10)
