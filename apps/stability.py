@@ -24,11 +24,12 @@ from .validation_report import _load_forces, git_revision, machine_description
 
 
 def _base(quick: bool) -> dict:
-    """The toy cylinder: paper's channel at dp = 0.05 (D/dp = 5); 0.5 s damping and a 6 s ramp are
+    """The toy cylinder: paper's channel at dp = 0.05 (D/dp = 5); 1.5 s damping and an 8 s ramp are
     added per case in steps of its own dt. A faster ramp needs more inlet pressure to accelerate
-    the 5 m fluid column than the walls hold (see Scene.ramp_inlet_pressure): measured, a 3 s
-    ramp pushed fluid through the wall at the inlet corners at dp = 0.05 and at dp = 0.025."""
-    return {"dp": 0.05, "t_end": 8.0 if quick else 12.0, "output.average_window": 1.5 if quick else 3.0,
+    the 5 m fluid column than the walls hold (see Scene.ramp_inlet_pressure): measured, 3 s
+    ramps pushed fluid through the wall at the inlet corners at dp = 0.05 and 0.025, and a 6 s
+    ramp after 0.5 s of damping at dp = 0.05."""
+    return {"dp": 0.05, "t_end": 12.0 if quick else 16.0, "output.average_window": 2.0 if quick else 4.0,
             "output.progress_every_s": 0.0}
 
 
@@ -54,7 +55,7 @@ def build_stability_cases(quick: bool = False) -> list[Case]:
     for name, what, ov in variants:
         merged = {**base, **ov}
         if "start.ramp_steps" not in ov:   # the same physical start whatever dt the case has
-            merged = _with_start(None, merged, 0.5, 6.0)
+            merged = _with_start(None, merged, 1.5, 8.0)
         cases.append(Case(f"cyl_{name}", "stability", None, merged, {"what": what, "scene": "cylinder"}))
     tg = str(SCENES / "taylor_green.toml")
     tg_base = {"dp": 0.05, "t_end": 0.5 if quick else 1.0, "output.progress_every_s": 0.0}
@@ -108,7 +109,7 @@ def render_stability(rows: list[dict], machine: str, revision: str, quick: bool)
 
     lines = [f"# Stability matrix{' (quick)' if quick else ''}", "",
              f"Written by `taichi-sph stability{' --quick' if quick else ''}`. Machine: {machine}. Code revision: {revision}.",
-             "Toy cylinder: the paper's channel at dp = 0.05 m (D/dp = 5), 0.5 s damping, 6 s ramp; analytic scenes at "
+             "Toy cylinder: the paper's channel at dp = 0.05 m (D/dp = 5), 1.5 s damping, 8 s ramp; analytic scenes at "
              "L/dp = 20. Density error = max |rho/rho0 - 1| over the fluid; penetrations = checks (every 100 steps) that "
              "found fluid inside the body; C_D drift = change of mean C_D from the third to the last quarter of the run.",
              "", "| case | what | result | step | dt [s] | max density error | max Mach | penetrations (max inside) | "

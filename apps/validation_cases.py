@@ -52,6 +52,7 @@ def _with_start(scene: str | None, overrides: dict, damping_s: float, ramp_s: fl
 DAMPING_S = 1.5
 RAMP_S = 6.0
 QUICK_RAMP_S = 8.0   # measured: at dp >= 0.05 a 4 s ramp let fluid through the wall at the inlet corner
+WIDE_RAMP_S = 14.0   # the wide domain is 8 m long: the same inlet pressure as 8.75 s in the 5 m channel
 
 
 def _cylinder_timing(re: int, quick: bool) -> dict:
@@ -93,8 +94,11 @@ def build_cases(quick: bool = False) -> list[Case]:
     wide = str(SCENES / "unbounded_cylinder.toml")
     for re in ((20, 100) if quick else LADDER_RES):
         dp = 0.0625 if quick else 0.04
-        ov = _with_start(wide, {"re": re, "dp": dp}, DAMPING_S, QUICK_RAMP_S if quick else RAMP_S)
-        ov.update(_cylinder_timing(re, quick))
+        # the 8 m column needs a slower ramp than the 5 m channel (Scene.start_up_warnings)
+        ov = _with_start(wide, {"re": re, "dp": dp}, DAMPING_S, WIDE_RAMP_S)
+        timing = _cylinder_timing(re, quick)
+        timing["t_end"] += WIDE_RAMP_S - (QUICK_RAMP_S if quick else RAMP_S)
+        ov.update(timing)
         cases.append(Case(f"unbounded_re{re}", "unbounded", wide, ov, {"re": re, "dp": dp, "d_over_dp": 0.25 / dp}))
     # 4. analytic scenes, the paper's viscosity (approaching pairs) and the all-pairs form
     for group, scene, dps in (("poiseuille", "poiseuille.toml", (0.05, 0.025) if quick else (0.05, 0.025, 0.0125)),
@@ -128,6 +132,35 @@ def cached_summary(case: Case, out: Path) -> dict | None:
     return summary
 
 
+def _running_elsewhere(folder: Path) -> int | None:
+    """PID of a ``taichi-sph run`` already writing into ``folder`` (another runner's case), or None."""
+    target = str(folder.resolve())
+    for entry in Path("/proc").glob("[0-9]*"):
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        args = [a.decode(errors="replace") for a in argv]
+        if "taichi_sph_apps.cli" in args and "--out" in args:
+            k = args.index("--out")
+            if k + 1 < len(args) and str(Path(args[k + 1]).resolve()) == target and int(entry.name) != os.getpid():
+                return int(entry.name)
+    return None
+
+
+class _External:
+    """A case another process is already running: polled by PID, holds a job slot meanwhile."""
+
+    def __init__(self, pid: int):
+        self.pid = pid
+        self.returncode = None
+
+    def poll(self):
+        if self.returncode is None and not Path(f"/proc/{self.pid}").exists():
+            self.returncode = 0
+        return self.returncode
+
+
 def run_cases(cases: list[Case], out: Path, jobs: int, arch: str, stream=sys.stderr) -> dict[str, dict]:
     """Run every case not already done, ``jobs`` at a time, longest first; returns the summaries
     by case name (a failed case maps to a summary with its status and reason, or an error)."""
@@ -145,11 +178,19 @@ def run_cases(cases: list[Case], out: Path, jobs: int, arch: str, stream=sys.std
         print(f"validate: reusing {len(results)} finished case(s) from {out / 'cases'}", file=stream, flush=True)
     todo.sort(key=lambda c: -c.cost())
     running: list[tuple[Case, subprocess.Popen, float, object]] = []
+    for case in list(todo):   # cases another runner is still computing: wait for them instead
+        pid = _running_elsewhere(out / "cases" / case.name)
+        if pid is not None:
+            todo.remove(case)
+            running.append((case, _External(pid), time.perf_counter(), None))
+            print(f"validate: {case.name} is running in process {pid}; waiting for it", file=stream, flush=True)
     done = 0
-    total = len(todo)
+    total = len(todo) + len(running)
     while todo or running:
         while todo and len(running) < jobs:
             case = todo.pop(0)
+            if case.meta.get("skip"):
+                continue
             folder = out / "cases" / case.name
             folder.mkdir(parents=True, exist_ok=True)
             cmd = [sys.executable, "-m", "taichi_sph_apps.cli", "run"]
@@ -170,7 +211,8 @@ def run_cases(cases: list[Case], out: Path, jobs: int, arch: str, stream=sys.std
             if proc.poll() is None:
                 continue
             running.remove(item)
-            log.close()
+            if log is not None:
+                log.close()
             done += 1
             path = out / "cases" / case.name / "summary.json"
             try:
