@@ -86,3 +86,19 @@ def test_validate_report_only_without_runs(tmp_path):
     text = (tmp_path / "report.md").read_text()
     assert "| 20 |" in text and "missing" in text
     assert (tmp_path / "validation.json").exists() and (tmp_path / "error_vs_runtime.png").exists()
+
+
+def test_window_statistics_of_a_noisy_shedding_signal():
+    """Spread of window means falls with the window; St of a clean 0.8 Hz lift is recovered."""
+    from taichi_sph_apps.validation_report import window_statistics
+    rng = np.random.default_rng(1)
+    t = np.arange(0.0, 40.0, 0.005)
+    cd = 1.5 + 0.05 * rng.standard_normal(len(t))
+    cl = 0.3 * np.sin(2 * np.pi * 0.8 * t)
+    stats = window_statistics({"time": t, "cd": cd, "cl": cl}, 0.0, 0.25, 1.0, shedding=True)
+    rows = stats["windows"]
+    errors = [r["cd_rel_error"] for r in rows]
+    assert errors[0] > errors[-1] and all(e < 0.01 for e in errors)
+    assert stats["window_for_1pct_cd_s"] == rows[0]["window_s"]
+    st_rows = [r for r in rows if "st_rel_error" in r]
+    assert st_rows and st_rows[-1]["st_rel_error"] < 0.02
