@@ -52,6 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_validate_parser(sub)
     from .stability import add_stability_parser
     add_stability_parser(sub)
+    from .bench_cli import add_bench_parser
+    add_bench_parser(sub)
     return parser
 
 
@@ -63,6 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "stability":
         from .stability import main_stability
         return main_stability(args)
+    if args.command == "bench":
+        from .bench_cli import main_bench
+        return main_bench(args)
     if args.command in ("render", "view"):
         from .media_cli import main_render, main_view
         return main_render(args) if args.command == "render" else main_view(args)

@@ -9,6 +9,11 @@ and are dropped, which is how the outflow removes particles without reallocation
 
 The cell walk, the periodic wrap and the minimum-image distance live only in
 :meth:`CellGrid.for_each_neighbour`, the single neighbour-loop idiom of the code.
+
+Performance (see assets/bench/NOTES.md): the scan also resets the counts for the next sort and
+hands each cell a fill cursor, so a sort is three parallel loops and one short serial one; the
+copy back can run a per-particle ``finish`` function (the scheme's equation of state) in the same
+loop. None of this changes which pairs are visited or their order.
 """
 
 import math
@@ -18,17 +23,25 @@ import taichi as ti
 from .state import DEAD, ParticleState, copy_record
 
 
+@ti.func
+def _no_finish(i: ti.i32):
+    pass
+
+
 @ti.data_oriented
 class CellGrid:
     """Grid hash over the box ``lo .. hi`` with cells at least ``radius / cells_per_radius`` wide.
 
     ``periodic`` marks the axes that wrap; on those, the box length must be the period.
     ``deterministic`` serialises the scatter so that the order inside a cell, and with it every
-    floating-point sum, is the same from run to run.
+    floating-point sum, is the same from run to run. ``scan``: "serial" (one thread walks the
+    cells; the CPU, where Taichi's PrefixSumExecutor refuses to run), "device" (the executor's
+    parallel scan: CUDA and Vulkan, where a serial loop over a large grid is very slow) or
+    "auto" (device on a GPU arch, serial otherwise).
     """
 
     def __init__(self, lo, hi, radius: float, capacity: int, periodic=(False, False),
-                 cells_per_radius: int = 2, deterministic: bool = False):
+                 cells_per_radius: int = 2, deterministic: bool = False, scan: str = "auto"):
         self.lo = (float(lo[0]), float(lo[1]))
         self.length = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
         self.radius = float(radius)
@@ -48,10 +61,21 @@ class CellGrid:
         self.cell_size = tuple(self.length[a] / self.n[a] if self.periodic[a] else wanted for a in range(2))
         self.n_cells = self.n[0] * self.n[1]
         self.deterministic = bool(deterministic)
-        self.cell_count = ti.field(ti.i32, shape=self.n_cells + 1)
+        self.cell_count = ti.field(ti.i32, shape=self.n_cells + 1)   # zero between sorts (the scan resets it)
         self.cell_start = ti.field(ti.i32, shape=self.n_cells + 2)
-        self.cell_fill = ti.field(ti.i32, shape=self.n_cells + 1)
+        self.cell_fill = ti.field(ti.i32, shape=self.n_cells + 1)    # next free slot of each cell
         self.particle_cell = ti.field(ti.i32, shape=capacity)
+        self._counts_dirty = False   # a sort stopped between its count and its scan
+        if scan == "auto":
+            arch = ti.lang.impl.current_cfg().arch
+            scan = "device" if arch in (ti.cuda, ti.vulkan) else "serial"
+        if scan not in ("serial", "device"):
+            raise ValueError(f"scan: {scan!r} is not one of auto, serial, device")
+        self.scan = scan
+        if scan == "device":
+            from taichi.algorithms import PrefixSumExecutor
+            self.scan_buffer = ti.field(ti.i32, shape=self.n_cells + 1)
+            self._executor = PrefixSumExecutor(self.n_cells + 1)   # inclusive, in place
 
     # ---- geometry helpers ------------------------------------------------------------------
     @ti.func
@@ -83,21 +107,35 @@ class CellGrid:
         return x
 
     # ---- the sort -------------------------------------------------------------------------
-    def sort(self, state: ParticleState) -> None:
-        """Reorder ``state.p`` by cell, dropping DEAD particles; updates ``state.count``."""
+    def sort(self, state: ParticleState, finish=None) -> None:
+        """Reorder ``state.p`` by cell, dropping DEAD particles; updates ``state.count``.
+
+        ``finish``: an optional ``@ti.func finish(i)`` run on each particle right after it is
+        copied back to slot i (same object every call, or the copy kernel recompiles)."""
+        if self._counts_dirty:
+            self._clear_counts()
+        self._counts_dirty = True
         self._count(state.p, state.count)
-        self._scan()
+        if self.scan == "device":
+            self._load_scan_buffer()
+            self._executor.run(self.scan_buffer)
+            self._starts_from_scan_buffer()
+        else:
+            self._scan()
+        self._counts_dirty = False
         if self.deterministic:
             self._scatter_serial(state.p, state.spare, state.count)
         else:
             self._scatter(state.p, state.spare, state.count)
-        self._copy_back(state.p, state.spare, state.count)
+        self._copy_back(state.p, state.spare, state.count, _no_finish if finish is None else finish)
+
+    @ti.kernel
+    def _clear_counts(self):
+        for c in self.cell_count:
+            self.cell_count[c] = 0
 
     @ti.kernel
     def _count(self, p: ti.template(), count: ti.template()):
-        for c in self.cell_count:
-            self.cell_count[c] = 0
-            self.cell_fill[c] = 0
         for i in range(count[None]):
             c = self.n_cells
             if p.kind[i] != DEAD:
@@ -108,16 +146,37 @@ class CellGrid:
 
     @ti.kernel
     def _scan(self):
+        """Serialized exclusive prefix sum of the counts into cell starts (the CPU path: Taichi's
+        PrefixSumExecutor refuses the CPU). Also sets each cell's fill cursor to its start and
+        resets the count for the next sort, so no separate clearing loop is needed."""
         self.cell_start[0] = 0
         ti.loop_config(serialize=True)
         for c in range(self.n_cells + 1):
-            self.cell_start[c + 1] = self.cell_start[c] + self.cell_count[c]
+            start = self.cell_start[c]
+            self.cell_start[c + 1] = start + self.cell_count[c]
+            self.cell_fill[c] = start
+            self.cell_count[c] = 0
+
+    @ti.kernel
+    def _load_scan_buffer(self):
+        for c in range(self.n_cells + 1):
+            self.scan_buffer[c] = self.cell_count[c]
+
+    @ti.kernel
+    def _starts_from_scan_buffer(self):
+        """The device scan's epilogue: the same starts, cursors and reset counts as :meth:`_scan`,
+        from the inclusive sums in ``scan_buffer``, in parallel."""
+        self.cell_start[0] = 0
+        for c in range(self.n_cells + 1):
+            end = self.scan_buffer[c]
+            self.cell_start[c + 1] = end
+            self.cell_fill[c] = end - self.cell_count[c]
+            self.cell_count[c] = 0
 
     @ti.kernel
     def _scatter(self, p: ti.template(), spare: ti.template(), count: ti.template()):
         for i in range(count[None]):
-            c = self.particle_cell[i]
-            dst = self.cell_start[c] + ti.atomic_add(self.cell_fill[c], 1)
+            dst = ti.atomic_add(self.cell_fill[self.particle_cell[i]], 1)
             copy_record(p, i, spare, dst)
 
     @ti.kernel
@@ -125,15 +184,16 @@ class CellGrid:
         ti.loop_config(serialize=True)
         for i in range(count[None]):
             c = self.particle_cell[i]
-            dst = self.cell_start[c] + self.cell_fill[c]
+            dst = self.cell_fill[c]
             self.cell_fill[c] += 1
             copy_record(p, i, spare, dst)
 
     @ti.kernel
-    def _copy_back(self, p: ti.template(), spare: ti.template(), count: ti.template()):
+    def _copy_back(self, p: ti.template(), spare: ti.template(), count: ti.template(), finish: ti.template()):
         live = self.cell_start[self.n_cells]
         for i in range(live):
             copy_record(spare, i, p, i)
+            finish(i)
         count[None] = live
 
     # ---- the neighbour walk -----------------------------------------------------------------

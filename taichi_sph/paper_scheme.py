@@ -12,6 +12,12 @@ Momentum for a fluid particle i (the paper's eq. 3):
 
 Terms a scene does not need are compiled out with ``ti.static``: no boundary particles in the
 scene, no boundary branch; no inflow, no inflow/outflow code; free-slip walls, no Pi_ib on walls.
+
+``fused`` (the default) is the fast path measured in assets/bench/NOTES.md: the equation of
+state runs inside the neighbour sort's copy loop (see ``sort_finish``) and the force on the body
+is summed inside the rate loop instead of in a second pass over every particle. The arithmetic
+of every term is unchanged; ``fused=False`` keeps the plain sequence (EOS kernel, rate loop,
+reduction kernel) as the reference.
 """
 import math
 
@@ -29,9 +35,11 @@ from .terms import (artificial_viscosity_ij, boundary_repulsion_ib, continuity_i
 class PaperScheme:
     """Rates, Shepard filter and Verlet update of the paper's method for one scene."""
 
-    def __init__(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool = False):
+    def __init__(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool = False,
+                 fused: bool = True):
         self.state, self.grid = state, grid
         self.deterministic = bool(deterministic)
+        self.fused = bool(fused)
         f, s, b = scene.fluid, scene.sph, scene.boundary
         self.h = float(scene.h)
         self.inv_h = 1.0 / self.h
@@ -67,9 +75,13 @@ class PaperScheme:
             self.open_w = ti.field(ti.f32, shape=cap)
             self.open_v = ti.Vector.field(2, ti.f32, shape=cap)
             self.open_rho = ti.field(ti.f32, shape=cap)
-        if self.has_body:   # force on the body from each fluid particle, repulsive and viscous parts
+        if self.has_body and self.fused:   # (Fx, Fy) repulsive, (Fx, Fy) viscous, of the last rate loop
+            self.force_sum = ti.Vector.field(4, ti.f64, shape=())
+        elif self.has_body:   # force on the body from each fluid particle, repulsive and viscous parts
             self.body_force_p = ti.Vector.field(2, ti.f32, shape=cap)
             self.body_force_v = ti.Vector.field(2, ti.f32, shape=cap)
+        # the per-particle EOS, handed to CellGrid.sort (one object, so its kernel compiles once)
+        self.sort_finish = self._particle_eos if self.fused else None
 
     def active_terms(self) -> list[str]:
         """Names of the terms this scene compiled in (the rest are absent from the kernels)."""
@@ -93,14 +105,21 @@ class PaperScheme:
     # ---- equation of state -----------------------------------------------------------------
     @ti.kernel
     def equation_of_state(self):
-        """P_i / rho_i^2 and c_i for every fluid-like particle (Tait EOS plus the background P_b)."""
-        p = ti.static(self.state.p)
+        """P_i / rho_i^2 and c_i for every fluid-like particle (Tait EOS plus the background P_b).
+
+        On the fused path the sort already did this (:meth:`sort_finish`); it is needed again
+        only after the Shepard filter has changed the densities."""
         for i in range(self.state.count[None]):
-            if is_fluid_like(p.kind[i]):
-                rho = p.rho[i]
-                pressure = tait_pressure(rho, self.rho0, self.b_tait, self.gamma) + self.p_background
-                self.state.p_over_rho2[i] = pressure / (rho * rho)
-                self.state.sound[i] = tait_sound_speed(rho, self.rho0, self.c0, self.gamma)
+            self._particle_eos(i)
+
+    @ti.func
+    def _particle_eos(self, i: ti.i32):
+        p = ti.static(self.state.p)
+        if is_fluid_like(p.kind[i]):
+            rho = p.rho[i]
+            pressure = tait_pressure(rho, self.rho0, self.b_tait, self.gamma) + self.p_background
+            self.state.p_over_rho2[i] = pressure / (rho * rho)
+            self.state.sound[i] = tait_sound_speed(rho, self.rho0, self.c0, self.gamma)
 
     # ---- the fused rate loop ---------------------------------------------------------------
     @ti.kernel
@@ -113,6 +132,8 @@ class PaperScheme:
         so that the Verlet leap over 2 dt stays stable for the viscous terms (see verlet_step).
         """
         p = ti.static(self.state.p)
+        if ti.static(self.has_body and self.fused):
+            self.force_sum[None] = ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64)
         for i in range(self.state.count[None]):
             zero = ti.math.vec2(0.0, 0.0)
             if p.kind[i] == FLUID:
@@ -123,14 +144,18 @@ class PaperScheme:
                 self.state.acc[i] = acc.dvdt + self.body_force
                 self.state.drho[i] = acc.drho
                 self.state.xsph[i] = acc.xsph
-                if ti.static(self.has_body):
+                if ti.static(self.has_body and self.fused):
+                    fp, fv = acc.f_p, acc.f_v
+                    if fp.x != 0.0 or fp.y != 0.0 or fv.x != 0.0 or fv.y != 0.0:
+                        self.force_sum[None] += -self.mass * ti.Vector([fp.x, fp.y, fv.x, fv.y], ti.f64)
+                elif ti.static(self.has_body):
                     self.body_force_p[i] = acc.f_p
                     self.body_force_v[i] = acc.f_v
             else:
                 self.state.acc[i] = zero
                 self.state.drho[i] = 0.0
                 self.state.xsph[i] = zero
-                if ti.static(self.has_body):
+                if ti.static(self.has_body and not self.fused):
                     self.body_force_p[i] = zero
                     self.body_force_v[i] = zero
                 if ti.static(self.has_inflow):
@@ -192,14 +217,25 @@ class PaperScheme:
                         acc.f_v += visc
 
     # ---- force on the body -----------------------------------------------------------------
-    @ti.kernel
-    def reduce_body_force(self, history: ti.template(), slot: ti.i32):
+    def reduce_body_force(self, history, slot: int) -> None:
         """Force on the body = -(sum over fluid i of m_i times its acceleration from body particles).
 
-        Writes (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) [N per metre of span] to
-        ``history[slot]``, accumulated in f64. "Pressure" is the Monaghan-Kajtar repulsion (it
-        carries the fluid pressure onto the body), "viscous" the Pi_ib term.
+        Writes (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) [N per metre of span] of the last
+        :meth:`compute_rates` to ``history[slot]``, accumulated in f64. "Pressure" is the
+        Monaghan-Kajtar repulsion (it carries the fluid pressure onto the body), "viscous" the
+        Pi_ib term. The fused path summed it in the rate loop and only copies it here.
         """
+        if self.fused:
+            self._store_body_force(history, slot)
+        else:
+            self._reduce_body_force(history, slot)
+
+    @ti.kernel
+    def _store_body_force(self, history: ti.template(), slot: ti.i32):
+        history[slot] = self.force_sum[None]
+
+    @ti.kernel
+    def _reduce_body_force(self, history: ti.template(), slot: ti.i32):
         history[slot] = ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64)
         for i in range(self.state.count[None]):
             fp = self.body_force_p[i]

@@ -24,7 +24,11 @@ class CapacityError(RuntimeError):
 
 
 class Simulation:
-    def __init__(self, scene: Scene, deterministic: bool = False):
+    """``optimised`` (default) is the fast path of assets/bench/NOTES.md (the EOS fused into the
+    neighbour sort, the body force summed in the rate loop); False runs the plain kernel sequence
+    (sort, EOS, rate loop, force reduction), which it must match bit for bit."""
+
+    def __init__(self, scene: Scene, deterministic: bool = False, optimised: bool = True):
         self.scene = scene
         layout = build_layout(scene)
         self.layout = layout
@@ -36,8 +40,9 @@ class Simulation:
         has_walls = layout.count(WALL) > 0
         self.has_body = layout.count(BODY) > 0
         self.deterministic = bool(deterministic)
+        self.optimised = bool(optimised)
         self.scheme = SCHEMES[scene.scheme](scene, self.state, self.grid, has_walls, self.has_body,
-                                            deterministic=self.deterministic)
+                                            deterministic=self.deterministic, fused=self.optimised)
         self.dt = float(scene.time_step)
         # start-up damping: v *= exp(-dt / tau) per step, tau = 1 / omega of the slowest acoustic
         # mode across the domain (W / (pi c0)), i.e. critical damping of that mode
@@ -77,11 +82,14 @@ class Simulation:
         """Sort, filter every ``shepard_every`` steps, then the EOS and the fused rate loop at
         step ``n``; records the body force of this evaluation."""
         scene, scheme = self.scene, self.scheme
-        self.grid.sort(self.state)
+        finish = getattr(scheme, "sort_finish", None)   # the EOS, run inside the sort's last loop
+        self.grid.sort(self.state, finish)
         every = scene.sph.shepard_every
         if every > 0 and n > 0 and n % every == 0:
             scheme.shepard_filter()
-        scheme.equation_of_state()
+            scheme.equation_of_state()
+        elif finish is None:
+            scheme.equation_of_state()
         scheme.compute_rates()
         if self.has_body and n % scene.output.force_every == 0:
             scheme.reduce_body_force(self._history, len(self._pending))
