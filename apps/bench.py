@@ -6,7 +6,8 @@ Two kinds of case:
   with a short damping phase and ramp (``PAPER_START``) so that after the warm-up the flow is
   moving; the scene's physics keys are untouched;
 * a size sweep: the same channel and cylinder with the spacing chosen so that the particle count
-  is close to each requested N (dp = L / nx), timed from rest after a few warm-up steps.
+  is close to each requested N (dp = L / nx), timed after 41 warm-up steps from rest (the first
+  Shepard filter, at step 40, compiles its kernel; a warm-up shorter than that times the compile).
 
 Compile time and warm-up are excluded: the timed steps start after ``ti.sync()``. Taichi's
 kernel profiler gives the per-kernel split of the same timed steps. Nothing here changes the
@@ -27,7 +28,7 @@ import numpy as np
 PAPER_START = {"start.damping_steps": "200", "start.ramp_steps": "2000"}   # bench start-up only
 PAPER_WARMUP = 300      # steps before timing: past the damping phase, into the ramp
 PAPER_STEPS = 200
-SWEEP_WARMUP = 10
+SWEEP_WARMUP = 41       # through step 40, the first Shepard filter, whose kernel compiles then
 SWEEP_START = {"start.damping_steps": "20", "start.ramp_steps": "2000"}
 MIN_PARTICLES = 4000    # the smallest sweep case (the body needs D / dp >= 4)
 MAX_PARTICLES = 20_000_000
@@ -267,7 +268,7 @@ def plot_scaling(report: dict, path: Path) -> None:
     ax.loglog(n, t, "o", label="channel past the cylinder")
     for c in report["cases"]:
         if c["case"] == "paper_cylinder":
-            ax.loglog([c["particles"]], [c["ms_per_step"]], "s", color="C3", label="paper case (moving flow)")
+            ax.loglog([c["particles"]], [c["ms_per_step"]], "s", color="C3", label="paper case, dp = 0.02 (after the warm-up)")
     if fit:
         nn = np.geomspace(n.min(), n.max(), 50)
         ax.loglog(nn, fit["a_ms"] * nn ** fit["exponent_k"], "-", color="C1",
@@ -275,7 +276,9 @@ def plot_scaling(report: dict, path: Path) -> None:
     m = report["machine"]
     ax.set_xlabel("particles N")
     ax.set_ylabel("wall time per step [ms]")
-    ax.set_title(f"taichi-sph bench, arch {report['arch']}: {m['cpu_model']}, {m['cores']} cores", fontsize=9)
+    load = m.get("load_average_start")
+    ax.set_title(f"taichi-sph bench, arch {report['arch']}: {m['cpu_model']}, {m['cores']} cores"
+                 + (f", load average {load[0]:g} at start" if load else ""), fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -298,7 +301,9 @@ def run_bench(arch: str, particles: list[int] | None, steps: int | None, warmup:
                                PAPER_STEPS if steps is None else steps, optimised, stream))
     for n in sorted(particles or []):
         scene = sweep_scene(n)
-        s = steps if steps is not None else int(min(200, max(20, 2e7 / n)))
+        # about 2e7 particle-steps, in whole Shepard periods (one filter per 40 steps is part of the cost)
+        period = max(1, scene.sph.shepard_every)
+        s = steps if steps is not None else int(min(200, max(period, period * math.ceil(2e7 / n / period))))
         cases.append(time_case(f"channel_{n}", scene, SWEEP_WARMUP if warmup is None else warmup, s, optimised, stream))
     sweep = [c for c in cases if c["case"].startswith("channel")]
     main = cases[0]
