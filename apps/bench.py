@@ -59,6 +59,19 @@ def machine_info() -> dict:
             "memory_gib": mem, "platform": platform.platform(), "python": platform.python_version()}
 
 
+def gpu_name(arch: str) -> str | None:
+    """The card's name on a CUDA run (from nvidia-smi), so GPU numbers say which card gave them."""
+    if arch != "cuda":
+        return None
+    import subprocess
+    try:
+        out = subprocess.run(["nvidia-smi", "--query-gpu=name,memory.total", "--format=csv,noheader"],
+                             capture_output=True, text=True, timeout=20).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (nvidia-smi not available)"
+    return out.splitlines()[0] if out else "unknown"
+
+
 def load_average() -> list[float] | None:
     try:
         return [round(v, 2) for v in os.getloadavg()]
@@ -277,7 +290,7 @@ def plot_scaling(report: dict, path: Path) -> None:
     ax.set_xlabel("particles N")
     ax.set_ylabel("wall time per step [ms]")
     load = m.get("load_average_start")
-    ax.set_title(f"taichi-sph bench, arch {report['arch']}: {m['cpu_model']}, {m['cores']} cores"
+    ax.set_title(f"taichi-sph bench, arch {report['arch']}: {m.get('gpu') or m['cpu_model']}, {m['cores']} cores"
                  + (f", load average {load[0]:g} at start" if load else ""), fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
@@ -315,7 +328,8 @@ def run_bench(arch: str, particles: list[int] | None, steps: int | None, warmup:
         "precision": "f32 particle state and pair sums, f64 body-force sums",
         "optimised": optimised,
         "kernel_profiler": bool(taichi_status().get("kernel_profiler")),
-        "machine": {**machine_info(), "load_average_start": load_start, "load_average_end": load_average()},
+        "machine": {**machine_info(), "gpu": gpu_name(arch), "load_average_start": load_start,
+                    "load_average_end": load_average()},
         "ms_per_step": main["ms_per_step"],
         "particle_steps_per_second": main["particle_steps_per_second"],
         "particles": main["particles"],
@@ -327,7 +341,8 @@ def run_bench(arch: str, particles: list[int] | None, steps: int | None, warmup:
 
 def format_report(report: dict) -> str:
     m = report["machine"]
-    lines = [f"taichi-sph bench on {report['arch']} ({m['cpu_model']}, {m['cores']} cores; "
+    gpu = f"{m['gpu']}, " if m.get("gpu") else ""
+    lines = [f"taichi-sph bench on {report['arch']} ({gpu}{m['cpu_model']}, {m['cores']} cores; "
              f"load average {m['load_average_start']} -> {m['load_average_end']}), precision: {report['precision']}"]
     lines.append(f"{'case':>16} {'particles':>10} {'steps':>6} {'ms/step':>9} {'M p-steps/s':>12} {'B/particle':>11}  health")
     for c in report["cases"]:
