@@ -86,3 +86,20 @@ def test_loader_never_crashes_on_random_overrides(key, value):
         assert "\n" not in str(exc)
     else:
         assert isinstance(scene, Scene) and dataclasses.is_dataclass(scene)
+
+
+_TOML_PIECES = st.sampled_from(["dp = ", "re = ", "[domain]\n", "[body]\n", "[nosuch]\n", "width = ", "= 3\n",
+                                "0.02\n", "-1\n", "\"x\"\n", "true\n", "[1, 2]\n", "{a = 1}\n", "nan\n", "1e400\n",
+                                "\n", "#c\n", "[[domain]]\n", "t_end = 0\n", "shape = \"none\"\n", "\x00", "é"])
+
+
+@given(pieces=st.lists(_TOML_PIECES, max_size=12))
+@settings(max_examples=150, deadline=None)
+def test_loader_never_crashes_on_malformed_scene_files(pieces, tmp_path_factory):
+    """Random, mostly malformed TOML files: either a scene or a one-line SceneError, nothing else."""
+    path = tmp_path_factory.mktemp("scene") / "s.toml"
+    path.write_text("".join(pieces), encoding="utf-8")
+    try:
+        load_scene(path)
+    except SceneError as exc:
+        assert "\n" not in str(exc) and str(exc)
