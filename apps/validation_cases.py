@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from taichi_sph.scene import load_scene
+from taichi_sph.scene import SceneError, load_scene, scene_from_dict
 
 SCENES = Path(__import__("taichi_sph_scenes").__file__).resolve().parent   # assets/scenes, installed
 PAPER_RES = (20, 30, 40, 60, 80, 100)
@@ -123,7 +123,13 @@ def cached_summary(case: Case, out: Path) -> dict | None:
     except (OSError, ValueError):
         return None
     scene = case.resolved()
-    if summary.get("status") != "ok" or _canonical(summary.get("scene")) != _canonical(scene.to_dict()):
+    if summary.get("status") != "ok":
+        return None
+    try:   # rebuilt through the loader, so keys added since the run count with their defaults
+        stored = scene_from_dict(summary.get("scene") or {})
+    except SceneError:
+        return None
+    if _canonical(stored.to_dict()) != _canonical(scene.to_dict()):
         return None
     if abs(summary.get("dt_s", 0.0) - scene.time_step) > 1e-12 * scene.time_step:
         return None   # same keys, but the derived time step changed
