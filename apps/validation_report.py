@@ -175,6 +175,8 @@ def evaluate(cases, results: dict, out: Path) -> dict:
         row["err_st_experiment"] = _rel(row.get("st"), row["experiment_st"])
         rows.append(row)
     data["paper_table"] = rows
+    table_cases = by_group.get("paper_table", [])
+    data["paper_table_dp"] = table_cases[0].resolved().dp if table_cases else None
 
     # resolution ladder (free-slip channel) with Richardson extrapolation
     ladder = {}
@@ -316,7 +318,7 @@ def make_plots(data: dict, out: Path, machine: str) -> list[str]:
     ax.axhline(0.01, color="k", lw=0.8, ls=":")
     ax.set_xlabel("averaging window T [s]  (D/U = 0.25 s)")
     ax.set_ylabel("relative statistical error (spread of window values)")
-    ax.set_title("Statistical error against averaging window (dp = 0.02)", fontsize=9)
+    ax.set_title("Statistical error against the averaging window (paper table runs)", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -338,7 +340,8 @@ def render_report(data: dict, machine: str, revision: str, quick: bool, plots: l
     add(f"Cases: {c['finished']} of {c['cases']} finished; their wall-clock times add up to {c['sum_wall_time_s'] / 60:.1f} min "
         f"(the runner runs cases side by side, so each case's wall time is measured while sharing the machine).")
     add("")
-    add("## 1. The paper's table (its channel: walls 10 D apart, no-slip, uniform inflow, dp = 0.02 m, D/dp = 12.5)")
+    dp = data.get("paper_table_dp") or 0.02
+    add(f"## 1. The paper's table (its channel: walls 10 D apart, no-slip, uniform inflow, dp = {dp:g} m, D/dp = {0.25 / dp:g})")
     add("")
     add("The paper compares with unbounded-cylinder experiments (Tritton 1959, Roshko 1954), which do not match its "
         "confinement: walls 10 D apart raise C_D by 12–15 % and St by about 7 % even when they are free-slip "
@@ -385,7 +388,7 @@ def render_report(data: dict, machine: str, revision: str, quick: bool, plots: l
     if "error_vs_runtime.png" in plots:
         add("![error against run time](error_vs_runtime.png)")
         add("")
-    add("### Statistical error against the averaging window (paper table runs, dp = 0.02)")
+    add(f"### Statistical error against the averaging window (paper table runs, dp = {dp:g} m)")
     add("")
     for re_, stats in data["window_statistics"].items():
         if not stats["windows"]:
