@@ -84,9 +84,12 @@ def wake_length(state: dict, scene) -> float | None:
     ok = counts > 0
     xc = (0.5 * (edges[:-1] + edges[1:]))[ok[:-1]]
     uc = (sums[:-1] / np.maximum(counts[:-1], 1))[ok[:-1]]
-    if len(uc) == 0 or uc[0] >= 0.0:
+    # reverse flow must start within the first diameter (the first bins hug the body's boundary
+    # particles, where the no-slip term holds u near 0 of either sign)
+    near = np.nonzero((uc < 0.0) & (xc < rear + b.diameter))[0]
+    if len(near) == 0:
         return 0.0
-    for k in range(1, len(uc)):
+    for k in range(int(near[0]) + 1, len(uc)):
         if uc[k] >= 0.0 > uc[k - 1]:
             xs = xc[k - 1] + (xc[k] - xc[k - 1]) * (-uc[k - 1]) / (uc[k] - uc[k - 1])
             return float((xs - rear) / b.diameter)
@@ -107,6 +110,9 @@ def richardson(values: list[float], ratio: float = 2.0) -> dict:
     p = math.log(d12 / d23) / math.log(ratio)
     if p <= 0.0:
         return {"order": p, "extrapolated": None, "note": "diverging ladder (differences grow)"}
+    if not 0.5 <= p <= 5.0:
+        return {"order": p, "extrapolated": None,
+                "note": f"observed order {p:.2f} outside 0.5-5: not in the asymptotic range, no extrapolation"}
     return {"order": p, "extrapolated": f3 + (f3 - f2) / (ratio**p - 1.0), "note": None}
 
 

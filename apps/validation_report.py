@@ -113,20 +113,24 @@ def window_statistics(forces: dict, start_s: float, l_ref: float, u_ref: float, 
         rows.append(row)
 
     def needed(key):
+        """(shortest window with a spread <= 1 %, or an extrapolation e ~ T^-k from the two
+        longest windows; whether it was extrapolated)."""
         pts = [(r["window_s"], r[key]) for r in rows if r.get(key)]
         below = [w for w, e in pts if e <= 0.01]
         if below:
-            return min(below)
-        if len(pts) >= 2:   # extrapolate e ~ T^-k from the two longest windows
+            return min(below), False
+        if len(pts) >= 2:
             (w1, e1), (w2, e2) = pts[-2], pts[-1]
             if e2 < e1:
                 k = math.log(e1 / e2) / math.log(w2 / w1)
-                return float(w2 * (e2 / 0.01) ** (1.0 / k))
-        return None
+                return float(w2 * (e2 / 0.01) ** (1.0 / k)), True
+        return None, False
 
+    cd_needed, cd_extrapolated = needed("cd_rel_error")
+    st_needed, st_extrapolated = needed("st_rel_error") if shedding else (None, False)
     return {"windows": rows, "start_s": float(start_s), "record_s": float(span),
-            "window_for_1pct_cd_s": needed("cd_rel_error"),
-            "window_for_1pct_st_s": needed("st_rel_error") if shedding else None}
+            "window_for_1pct_cd_s": cd_needed, "cd_extrapolated": cd_extrapolated,
+            "window_for_1pct_st_s": st_needed, "st_extrapolated": st_extrapolated}
 
 
 def evaluate(cases, results: dict, out: Path) -> dict:
@@ -192,7 +196,7 @@ def evaluate(cases, results: dict, out: Path) -> dict:
             row = base(case)
             if ok(case):
                 row.update({k: s.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st", "cl_amplitude")})
-                if re_ < SHEDDING_RE:
+                if re_ < SHEDDING_RE and s.get("st") is None:   # a snapshot says nothing of a shedding wake
                     state = _load_state(out / "cases" / case.name)
                     row["wake_length"] = wake_length(state, case.resolved()) if state else None
             row["err_cd"] = _rel(row.get("cd"), reference["cd"])
@@ -228,7 +232,7 @@ def evaluate(cases, results: dict, out: Path) -> dict:
         row = base(case)
         if ok(case):
             row.update({k: s.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st", "cl_amplitude")})
-            if re_ < SHEDDING_RE:
+            if re_ < SHEDDING_RE and s.get("st") is None:
                 state = _load_state(out / "cases" / case.name)
                 row["wake_length"] = wake_length(state, case.resolved()) if state else None
         lo, hi = ref.UNBOUNDED_CD_RANGE[re_]
@@ -400,9 +404,11 @@ def render_report(data: dict, machine: str, revision: str, quick: bool, plots: l
         for w in stats["windows"]:
             add(f"| {w['window_s']:g} | {w['count']} | {_pct(w['cd_rel_error'], 2)} | {_pct(w.get('st_rel_error'), 2)} |")
         add("")
+        note = " (extrapolated as T^-k from the two longest windows)"
         add(f"Window for ±1 % on mean C_D: {_num(stats['window_for_1pct_cd_s'], '{:.2f}')} s"
-            + (f"; on St: {_num(stats['window_for_1pct_st_s'], '{:.1f}')} s" if re_ >= 60 else "")
-            + " (extrapolated as T^-k from the two longest windows where no window reaches 1 %).")
+            + (note if stats.get("cd_extrapolated") else "")
+            + (f"; on St: {_num(stats['window_for_1pct_st_s'], '{:.1f}')} s" + (note if stats.get("st_extrapolated") else "")
+               if re_ >= 60 else "") + ".")
         add("")
     if "averaging_window.png" in plots:
         add("![averaging window](averaging_window.png)")
