@@ -18,12 +18,13 @@ from __future__ import annotations
 import datetime
 import math
 import os
-import platform
 import re
 import time
 from pathlib import Path
 
 import numpy as np
+
+from .machine import machine_info
 
 PAPER_START = {"start.damping_steps": "200", "start.ramp_steps": "2000"}   # bench start-up only
 PAPER_WARMUP = 300      # steps before timing: past the damping phase, into the ramp
@@ -38,25 +39,6 @@ class BenchError(ValueError):
     """A request the benchmark cannot run (reported in one line, exit status 2)."""
 
 
-# ---- the machine ---------------------------------------------------------------------------------
-def machine_info() -> dict:
-    model = None
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    mem = None
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemTotal:"):
-                mem = round(int(line.split()[1]) / 2**20, 1)
-    except (OSError, ValueError):
-        pass
-    return {"cpu_model": model or platform.processor() or "unknown", "cores": os.cpu_count(),
-            "memory_gib": mem, "platform": platform.platform(), "python": platform.python_version()}
 
 
 def gpu_name(arch: str) -> str | None:

@@ -20,7 +20,8 @@ from taichi_sph.scene import load_scene
 
 from .outputs import write_atomic, write_json
 from .validation_cases import SCENES, Case, _with_start, run_cases
-from .validation_report import _load_forces, git_revision, machine_description
+from .machine import machine_description
+from .validation_report import _load_forces, git_revision
 
 
 def _base(quick: bool) -> dict:

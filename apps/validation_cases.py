@@ -84,8 +84,9 @@ def build_cases(quick: bool = False) -> list[Case]:
                              QUICK_RAMP_S if quick else RAMP_S)
             ov.update(_cylinder_timing(re, quick))
             meta = {"re": re, "dp": dp, "d_over_dp": 0.25 / dp}
-            dt = load_scene(None, {k: str(v) for k, v in ov.items()}).time_step
-            if not quick and dt < load_scene(None, {k: str(v) for k, v in ov.items()}).dt_cfl * 0.75:
+            scene = load_scene(None, {k: str(v) for k, v in ov.items()})
+            dt = scene.time_step
+            if not quick and dt < scene.dt_cfl * 0.75:
                 # Re 20 at D/dp = 25: the boundary-viscous cap halves dt, a ~2 h case on 2 cores
                 meta["skip"] = (f"not run: the stable dt {dt:.3g} s is below the CFL step (boundary-viscous "
                                 f"limit), which makes this a ~2 h case on a 2-core CPU; run it with a GPU")

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import os
-import platform
 import subprocess
 from pathlib import Path
 
@@ -18,25 +17,8 @@ from taichi_sph.diagnostics import strouhal
 
 from . import references as ref
 from .analytic import observed_order, poiseuille_error, richardson, taylor_green_error, wake_length
+from .machine import machine_description
 from .outputs import write_atomic, write_json
-
-
-def machine_description() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    mem = ""
-    try:
-        kb = int(Path("/proc/meminfo").read_text().split()[1])
-        mem = f", {kb / 2**20:.0f} GiB RAM"
-    except (OSError, ValueError, IndexError):
-        pass
-    return f"{platform.machine()} {model}, {os.cpu_count()} cores{mem}, {platform.system()} {platform.release()}"
 
 
 def git_revision() -> str:
@@ -161,6 +143,14 @@ def evaluate(cases, results: dict, out: Path) -> dict:
     def ok(case):
         return results.get(case.name, {}).get("status") == "ok"
 
+    def add_steady_wake_length(row, case, summary):
+        """row["wake_length"]: L/D from the final state, for a case below the shedding Re whose
+        wake stayed steady (a snapshot says nothing of a shedding wake); other rows get no key."""
+        if case.meta["re"] >= SHEDDING_RE or summary.get("st") is not None:
+            return
+        state = _load_state(out / "cases" / case.name)
+        row["wake_length"] = wake_length(state, case.resolved()) if state else None
+
     data: dict = {}
     # paper table
     rows = []
@@ -196,9 +186,7 @@ def evaluate(cases, results: dict, out: Path) -> dict:
             row = base(case)
             if ok(case):
                 row.update({k: s.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st", "cl_amplitude")})
-                if re_ < SHEDDING_RE and s.get("st") is None:   # a snapshot says nothing of a shedding wake
-                    state = _load_state(out / "cases" / case.name)
-                    row["wake_length"] = wake_length(state, case.resolved()) if state else None
+                add_steady_wake_length(row, case, s)
             row["err_cd"] = _rel(row.get("cd"), reference["cd"])
             row["err_st"] = _rel(row.get("st"), reference.get("st"))
             levels.append(row)
@@ -232,9 +220,7 @@ def evaluate(cases, results: dict, out: Path) -> dict:
         row = base(case)
         if ok(case):
             row.update({k: s.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st", "cl_amplitude")})
-            if re_ < SHEDDING_RE and s.get("st") is None:
-                state = _load_state(out / "cases" / case.name)
-                row["wake_length"] = wake_length(state, case.resolved()) if state else None
+            add_steady_wake_length(row, case, s)
         lo, hi = ref.UNBOUNDED_CD_RANGE[re_]
         row["cd_range"] = [lo, hi]
         cd = row.get("cd")
