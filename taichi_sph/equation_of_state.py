@@ -18,6 +18,12 @@ def tait_sound_speed(rho: ti.f32, rho0: ti.template(), c0: ti.template(), gamma:
     return c0 * ti.pow(rho / rho0, 0.5 * (gamma - 1.0))
 
 
+@ti.func
+def tait_density(p: ti.f32, rho0: ti.template(), b: ti.template(), gamma: ti.template()) -> ti.f32:
+    """Inverse of :func:`tait_pressure`, rho = rho0 (1 + P/B)^(1/gamma), for P > -B (clamped)."""
+    return rho0 * ti.pow(ti.max(1.0 + p / b, 1e-3), 1.0 / gamma)
+
+
 def tait_pressure_np(rho, rho0, c0, gamma):
     b = c0**2 * rho0 / gamma
     return b * ((np.asarray(rho) / rho0) ** gamma - 1.0)

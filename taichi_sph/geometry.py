@@ -1,9 +1,17 @@
 """Initial particle layout of a scene, in NumPy: fluid lattice, inflow buffer, walls, body.
 
 Fluid particles sit on a square lattice of spacing dp with cell-centred coordinates, so the first
-row is dp/2 from a wall. Boundary particles (Monaghan & Kajtar 2009) form one line at spacing
-dp/beta along each side wall and around the body surface. Fluid lattice points closer than dp/2
-to the body surface are removed, the same gap the walls leave.
+row is dp/2 from a wall. Two wall models:
+
+- Monaghan & Kajtar (2009), the paper's: one line of boundary particles at spacing dp/beta along
+  each side wall and around the body surface; fluid lattice points closer than dp/2 to the body
+  surface are removed, the same gap the walls leave.
+- dummy particles (Adami, Hu & Adams 2012), the accurate scheme's: ``Scene.wall_layers`` layers at
+  spacing dp behind each wall surface (rows continuing the fluid lattice) and inside the body
+  (outlines offset (k + 1/2) dp inward, about dp apart along each outline), so every fluid
+  particle near a wall sees a full kernel support. Fluid lattice points inside the body are
+  removed; those just outside stay (on average the lattice then leaves the right volume, half a
+  spacing, between the fluid and the surface).
 """
 from __future__ import annotations
 
@@ -56,13 +64,39 @@ def taylor_green(x: np.ndarray, t: float, amplitude: float, length: float, nu: f
     return v, p_over_rho
 
 
-def body_surface(scene: Scene) -> np.ndarray:
-    """Boundary particles on the body surface at spacing about dp / beta."""
+def body_outline(scene: Scene, inset: float, spacing: float, min_points: int = 1) -> np.ndarray:
+    """Points about ``spacing`` apart on the body outline moved ``inset`` inward (a circle of radius
+    D/2 - inset, or a square of half-side D/2 - inset rotated by ``body.angle``); empty when the
+    inset reaches the centre."""
     b = scene.body
-    r = 0.5 * b.diameter
-    n = max(8, int(round(2.0 * math.pi * r * scene.boundary.beta / scene.dp)))
-    theta = 2.0 * math.pi * (np.arange(n) + 0.5) / n
-    return np.stack([b.center_x + r * np.cos(theta), b.center_y + r * np.sin(theta)], axis=1)
+    half = 0.5 * b.diameter - inset
+    if half <= 1e-9 * b.diameter:
+        return np.zeros((0, 2))
+    if b.shape == "circle":
+        n = max(min_points, int(round(2.0 * math.pi * half / spacing)))
+        theta = 2.0 * math.pi * (np.arange(n) + 0.5) / n
+        local = np.stack([half * np.cos(theta), half * np.sin(theta)], axis=1)
+    else:   # square: each side split into equal segments, one point at each segment's middle
+        n = max(1, int(round(2.0 * half / spacing)))
+        s = -half + 2.0 * half * (np.arange(n) + 0.5) / n
+        local = np.concatenate([np.stack([s, np.full(n, -half)], 1), np.stack([np.full(n, half), s], 1),
+                                np.stack([-s, np.full(n, half)], 1), np.stack([np.full(n, -half), -s], 1)])
+        if half < 0.5 * spacing:   # the innermost layer of a small square: one particle
+            local = np.zeros((1, 2))
+    a = math.radians(b.angle)
+    rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    return local @ rot.T + np.array([b.center_x, b.center_y])
+
+
+def body_surface(scene: Scene) -> np.ndarray:
+    """Monaghan-Kajtar boundary particles on the body surface at spacing about dp / beta."""
+    return body_outline(scene, 0.0, scene.dp / scene.boundary.beta, min_points=8)
+
+
+def body_dummy_particles(scene: Scene) -> np.ndarray:
+    """Dummy particles filling the body to a depth of ``wall_layers`` spacings (Adami et al. 2012)."""
+    layers = [body_outline(scene, (k + 0.5) * scene.dp, scene.dp) for k in range(scene.wall_layers)]
+    return np.concatenate(layers)
 
 
 def inside_body(scene: Scene, x: np.ndarray, clearance: float = 0.0) -> np.ndarray:
@@ -70,7 +104,13 @@ def inside_body(scene: Scene, x: np.ndarray, clearance: float = 0.0) -> np.ndarr
     if not scene.has_body:
         return np.zeros(len(x), dtype=bool)
     b = scene.body
-    return np.hypot(x[:, 0] - b.center_x, x[:, 1] - b.center_y) < 0.5 * b.diameter + clearance
+    dx, dy = x[:, 0] - b.center_x, x[:, 1] - b.center_y
+    if b.shape == "square":
+        a = math.radians(b.angle)
+        u, w = dx * math.cos(a) + dy * math.sin(a), -dx * math.sin(a) + dy * math.cos(a)
+        reach = 0.5 * b.diameter + clearance
+        return (np.abs(u) < reach) & (np.abs(w) < reach)
+    return np.hypot(dx, dy) < 0.5 * b.diameter + clearance
 
 
 def build_layout(scene: Scene) -> Layout:
@@ -86,7 +126,7 @@ def build_layout(scene: Scene) -> Layout:
     xs = (np.arange(nx) + 0.5) * dp
     gx, gy = np.meshgrid(xs, ys, indexing="xy")
     fluid = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    fluid = fluid[~inside_body(scene, fluid, clearance=0.5 * dp)]
+    fluid = fluid[~inside_body(scene, fluid, clearance=0.0 if scene.dummy_walls else 0.5 * dp)]
     parts_x = [fluid]
     parts_k = [np.full(len(fluid), FLUID)]
     parts_v = [np.zeros_like(fluid)]
@@ -104,19 +144,28 @@ def build_layout(scene: Scene) -> Layout:
         x_hi = d.length + scene.outflow.layers * dp
 
     if scene.has_walls:
-        spacing = dp / scene.boundary.beta
         reach = 2.0 * scene.h
         # walls run past the inflow and outflow zones so every fluid-like particle is bounded
         start, stop = (x_lo - reach, x_hi + reach) if not d.periodic_x else (0.0, d.length)
-        count = int(round((stop - start) / spacing))
-        wx = start + np.arange(count) * spacing
-        for y_wall in (0.0, d.width):
+        if scene.dummy_walls:   # rows continuing the lattice: y = -(k + 1/2) dy and W + (k + 1/2) dy
+            first = math.floor(start / dp)
+            wx = (np.arange(first, first + int(math.ceil((stop - first * dp) / dp))) + 0.5) * dp
+            if d.periodic_x:
+                wx = xs
+            rows = [-(k + 0.5) * dy for k in range(scene.wall_layers)]
+            rows += [d.width + (k + 0.5) * dy for k in range(scene.wall_layers)]
+        else:
+            spacing = dp / scene.boundary.beta
+            count = int(round((stop - start) / spacing))
+            wx = start + np.arange(count) * spacing
+            rows = [0.0, d.width]
+        for y_wall in rows:
             wall = np.stack([wx, np.full_like(wx, y_wall)], axis=1)
             parts_x.append(wall)
             parts_k.append(np.full(len(wall), WALL))
             parts_v.append(np.zeros_like(wall))
     if scene.has_body:
-        surface = body_surface(scene)
+        surface = body_dummy_particles(scene) if scene.dummy_walls else body_surface(scene)
         parts_x.append(surface)
         parts_k.append(np.full(len(surface), BODY))
         parts_v.append(np.zeros_like(surface))

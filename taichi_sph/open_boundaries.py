@@ -19,18 +19,39 @@ enters the zone slower still (at dp = 0.05 the outlet speed lagged the inlet 3:1
 compressed by 4 % and the run diverged). So while an outflow particle still has fluid within a
 kernel radius it takes the Shepard-weighted velocity and density of that fluid (a zero-gradient
 outlet); beyond that it keeps its last values, which is the paper's rule once the flow is steady.
+
+Two outlet conditions (``outlet``):
+
+- "pressure": velocity extrapolated, density held at rho0 (gauge pressure 0). A fixed pressure
+  reflects an arriving pressure wave with the opposite sign, back towards the body.
+- "non_reflecting" (the accurate scheme's default): the one-dimensional characteristic condition
+  of Lastiwka, Basa & Quinlan (2009, Int. J. Numer. Meth. Fluids 61:709), as in Thompson's (1987)
+  non-reflecting boundaries. The outgoing Riemann invariant J+ = u + P/(rho0 c0) is taken from the
+  fluid (Shepard average) and the incoming one J- = u - P/(rho0 c0) from the far field (u = U
+  ramp, P = 0): u_b = (J+ + J-)/2, P_b = rho0 c0 (J+ - J-)/2, so a wave leaving the domain is not
+  sent back.
 """
 import math
 
 import taichi as ti
 
+from .equation_of_state import tait_density, tait_pressure
+from .smoothing import wendland_c2
 from .state import DEAD, FLUID, INFLOW, OUTFLOW
 
 
 @ti.data_oriented
 class OpenBoundaries:
-    def __init__(self, scene, state):
+    def __init__(self, scene, state, outlet: str = "pressure"):
+        if outlet not in ("pressure", "non_reflecting"):
+            raise ValueError(f"outlet: {outlet!r} is not one of pressure, non_reflecting")
         self.state = state
+        self.non_reflecting = outlet == "non_reflecting"
+        self.inv_h = float(1.0 / scene.h)
+        self.inv_h2 = float(1.0 / scene.h**2)
+        self.c0 = float(scene.c0)
+        self.gamma = float(scene.fluid.gamma)
+        self.b_tait = float(scene.c0**2 * scene.fluid.rho0 / scene.fluid.gamma)
         self.x_outlet = float(scene.domain.length)
         self.x_remove = float(scene.domain.length + scene.outflow.layers * scene.dp)
         self.respawn_shift = float(scene.inflow.layers * scene.dp)
@@ -46,6 +67,17 @@ class OpenBoundaries:
         if ti.static(self.parabolic):
             u = 6.0 * self.u_mean * y * (self.width - y) / (self.width * self.width)
         return u
+
+    @ti.func
+    def shepard_pair(self, i: ti.i32, j: ti.i32, r_ij: ti.math.vec2, r2: ti.f32, out: ti.template()):
+        """Shepard sums sum_j W_ij, sum_j W_ij v_j, sum_j W_ij rho_j over the fluid j around an inflow
+        or outflow particle i (for ``CellGrid.for_each_neighbour``; ``out`` has w, wv, wrho)."""
+        p = ti.static(self.state.p)
+        if p.kind[j] == FLUID:
+            w = wendland_c2(ti.sqrt(r2) * self.inv_h, self.inv_h2)
+            out.w += w
+            out.wv += w * p.v[j]
+            out.wrho += w * p.rho[j]
 
     @ti.func
     def advance_inflow(self, i: ti.i32, dt: ti.f32, ramp: ti.f32):
@@ -85,15 +117,25 @@ class OpenBoundaries:
             p.rho_prev[i] = p.rho[i]
 
     @ti.func
-    def extrapolate_outflow(self, i: ti.i32, w_sum: ti.f32, wv_sum: ti.math.vec2, wrho_sum: ti.f32):
-        """Outlet: velocity extrapolated with zero gradient, v_i = sum_j W_ij v_j / sum_j W_ij over
-        fluid j; density held at rho0, so the outlet imposes the reference pressure P = 0."""
+    def extrapolate_outflow(self, i: ti.i32, w_sum: ti.f32, wv_sum: ti.math.vec2, wrho_sum: ti.f32,
+                            ramp: ti.f32):
+        """Outlet, "pressure": velocity extrapolated with zero gradient, v_i = sum_j W_ij v_j /
+        sum_j W_ij over fluid j, density held at rho0 (P = 0). "non_reflecting": the characteristic
+        state of the module docstring from the extrapolated u, v and P."""
         if w_sum > 0.0:
             p = ti.static(self.state.p)
-            p.v[i] = wv_sum / w_sum
-            p.v_prev[i] = p.v[i]
-            p.rho[i] = self.rho0
-            p.rho_prev[i] = self.rho0
+            v = wv_sum / w_sum
+            rho = self.rho0
+            if ti.static(self.non_reflecting):
+                impedance = self.rho0 * self.c0
+                j_out = v.x + tait_pressure(wrho_sum / w_sum, self.rho0, self.b_tait, self.gamma) / impedance
+                j_in = self.u_mean * ramp
+                v.x = 0.5 * (j_out + j_in)
+                rho = tait_density(0.5 * impedance * (j_out - j_in), self.rho0, self.b_tait, self.gamma)
+            p.v[i] = v
+            p.v_prev[i] = v
+            p.rho[i] = rho
+            p.rho_prev[i] = rho
 
     @ti.func
     def advance_outflow(self, i: ti.i32, dt: ti.f32):

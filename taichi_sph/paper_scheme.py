@@ -62,6 +62,7 @@ class PaperScheme:
         self.xsph_eps = float(s.xsph_eps)
         self.xsph_continuity = bool(s.xsph_continuity)
         self.shepard_every = int(s.shepard_every)
+        self.euler_every = int(s.euler_every)
         self.body_force = ti.math.vec2(s.body_force_x, s.body_force_y)
         self.has_boundary = has_walls or has_body
         self.has_body = has_body
@@ -161,19 +162,10 @@ class PaperScheme:
                 if ti.static(self.has_inflow):
                     if p.kind[i] == OUTFLOW or p.kind[i] == INFLOW:
                         out = ti.Struct(w=0.0, wv=zero, wrho=0.0)
-                        self.grid.for_each_neighbour(i, p.x, self._open_boundary_pair, out)
+                        self.grid.for_each_neighbour(i, p.x, self.open.shepard_pair, out)
                         self.open_w[i] = out.w
                         self.open_v[i] = out.wv
                         self.open_rho[i] = out.wrho
-
-    @ti.func
-    def _open_boundary_pair(self, i: ti.i32, j: ti.i32, r_ij: ti.math.vec2, r2: ti.f32, out: ti.template()):
-        p = ti.static(self.state.p)
-        if p.kind[j] == FLUID:
-            w = wendland_c2(ti.sqrt(r2) * self.inv_h, self.inv_h2)
-            out.w += w
-            out.wv += w * p.v[j]
-            out.wrho += w * p.rho[j]
 
     @ti.func
     def _pair(self, i: ti.i32, j: ti.i32, r_ij: ti.math.vec2, r2: ti.f32, acc: ti.template()):
@@ -268,6 +260,18 @@ class PaperScheme:
             acc += ti.Vector([w, w / self.state.p.rho[j]])
 
     # ---- time integration ------------------------------------------------------------------
+    def advance(self, step: int, dt: float, ramp: float, damp: float) -> None:
+        """One step: sort, Shepard filter every ``shepard_every`` steps, the EOS and the fused rate
+        loop, then the Verlet update (an Euler step every ``euler_every`` steps)."""
+        self.grid.sort(self.state, self.sort_finish)   # the fused path runs the EOS in the sort
+        if self.shepard_every > 0 and step > 0 and step % self.shepard_every == 0:
+            self.shepard_filter()
+            self.equation_of_state()
+        elif self.sort_finish is None:
+            self.equation_of_state()
+        self.compute_rates()
+        self.verlet_step(dt, int(step % self.euler_every == 0), ramp, damp)
+
     @ti.kernel
     def verlet_step(self, dt: ti.f32, euler: ti.i32, ramp: ti.f32, damp: ti.f32):
         """SPHysics Verlet (Verlet 1967 as used by Gomez-Gesteira et al. 2012, SPHysics):
@@ -307,7 +311,7 @@ class PaperScheme:
                     self.open.extrapolate_inflow(i, self.open_w[i], self.open_rho[i])
                     self.open.advance_inflow(i, dt, ramp)
                 elif kind == OUTFLOW:
-                    self.open.extrapolate_outflow(i, self.open_w[i], self.open_v[i], self.open_rho[i])
+                    self.open.extrapolate_outflow(i, self.open_w[i], self.open_v[i], self.open_rho[i], ramp)
                     self.open.advance_outflow(i, dt)
 
     @ti.func

@@ -29,10 +29,11 @@ class Domain:
 
 @dataclass(frozen=True)
 class Body:
-    shape: str = "circle"        # "circle" or "none"
-    diameter: float = 0.25       # D [m]; also the reference length of C_D, C_L and St
+    shape: str = "circle"        # "circle", "square" or "none"
+    diameter: float = 0.25       # D [m] (the side of a square); the reference length of C_D, C_L and St
     center_x: float = 2.2        # [m] downstream of the inlet
     center_y: float = 1.25       # [m] from the lower wall
+    angle: float = 0.0           # rotation of a square [degrees, counter-clockwise]; 45 = a diamond
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,16 @@ class SPH:
     courant: float = 1.0         # dt = courant * h / (2 c0); the paper takes h/(2c)
     body_force_x: float = 0.0    # uniform body force per unit mass f_i [m/s^2]
     body_force_y: float = 0.0
+
+
+@dataclass(frozen=True)
+class Accurate:
+    """The accurate scheme's ingredients (scheme = "accurate"); each one can be switched off."""
+    viscosity: str = "morris"    # "morris" (laminar, Morris et al. 1997) or "artificial" (Monaghan 2005, all pairs)
+    walls: str = "dummy"         # "dummy" (Adami et al. 2012 dummy particles) or "monaghan_kajtar" (the paper's)
+    delta: float = 0.1           # delta-SPH density diffusion coefficient (Molteni & Colagrossi 2009); 0 = off
+    shifting: float = 2.0        # particle shifting coefficient A of Lind et al. (2012); 0 = off
+    outlet: str = "non_reflecting"   # "non_reflecting" (characteristic, Lastiwka et al. 2009) or "pressure" (P = 0)
 
 
 @dataclass(frozen=True)
@@ -109,6 +120,7 @@ class Scene:
     fluid: Fluid = field(default_factory=Fluid)
     sph: SPH = field(default_factory=SPH)
     boundary: Boundary = field(default_factory=Boundary)
+    accurate: Accurate = field(default_factory=Accurate)
     start: Start = field(default_factory=Start)
     output: Output = field(default_factory=Output)
 
@@ -176,9 +188,13 @@ class Scene:
         (measured at dp = 0.05: the wall gap grew from dp/2 to 2h and 13 % of the particles left
         before the inflow had started). P_b must exceed the wake suction (~ rho0 U^2) and stay
         below what the wall force holds at dp/2 (measured: about 5.5 rho0 K); auto is 2 rho0 K.
+        The accurate scheme's dummy walls hold any pressure, so there P_b only has to keep the wake
+        pressure positive (tensile instability): auto is rho0 K there, K = (peak inflow speed)^2.
         """
         if self.fluid.background_pressure >= 0:
             return self.fluid.background_pressure
+        if self.dummy_walls:
+            return self.fluid.rho0 * self.boundary_K
         return 2.0 * self.fluid.rho0 * self.boundary_K
 
     @property
@@ -201,13 +217,32 @@ class Scene:
     def start_up_warnings(self) -> list[str]:
         """Conditions known to make a run fail, which are not input errors."""
         out = []
-        if self.has_inflow and self.has_walls and self.ramp_inlet_pressure > 0.3 * self.wall_pressure_margin:
+        if self.has_inflow and self.has_walls and not self.dummy_walls and self.ramp_inlet_pressure > 0.3 * self.wall_pressure_margin:
             out.append(f"start.ramp_steps: the ramp is fast: accelerating the fluid column needs about "
                        f"{self.ramp_inlet_pressure:.0f} Pa at the inlet, more than 30 % of the "
                        f"{self.wall_pressure_margin:.0f} Pa the walls hold beyond P_b; fluid may be pushed "
                        f"through the walls at the inlet corners (measured in the 5 m channel at dp = 0.05: "
                        f"3 s and 6 s ramps leaked, 8 s did not)")
         return out
+
+    @property
+    def body_half_extent(self) -> float:
+        """Half the body's extent along x (and y): D/2, or D/2 (|cos a| + |sin a|) for a square."""
+        a = math.radians(self.body.angle)
+        if self.body.shape == "square":
+            return 0.5 * self.body.diameter * (abs(math.cos(a)) + abs(math.sin(a)))
+        return 0.5 * self.body.diameter
+
+    @property
+    def dummy_walls(self) -> bool:
+        """Walls and body made of dummy particles (Adami et al. 2012), the accurate scheme's
+        default; otherwise one line of Monaghan-Kajtar boundary particles (the paper's)."""
+        return self.scheme == "accurate" and self.accurate.walls == "dummy"
+
+    @property
+    def wall_layers(self) -> int:
+        """Dummy-particle layers behind a wall: enough to fill the kernel support 2h."""
+        return int(math.ceil(2.0 * self.sph.h_factor - 1e-9))
 
     @property
     def has_body(self) -> bool:
@@ -223,7 +258,10 @@ class Scene:
 
     @property
     def dt_cfl(self) -> float:
-        """The paper's CFL limit h / (2 c0)."""
+        """Acoustic (CFL) limit: the paper's h / (2 c0); for the accurate scheme 0.25 h / c0
+        (Morris, Fox & Zhu 1997, eq. 31; Adami, Hu & Adams 2012 use the same factor)."""
+        if self.scheme == "accurate":
+            return 0.25 * self.h / self.c0
         return self.h / (2.0 * self.c0)
 
     @property
@@ -241,6 +279,8 @@ class Scene:
         (D/dp = 12.5, Re 20) sits exactly at this limit and runs.
         """
         if not (self.has_body or (self.has_walls and self.domain.side_walls == "no_slip")):
+            return None
+        if self.dummy_walls:   # dummy particles sit dp apart with the fluid's mass: no extra limit
             return None
         return self.h**2 / (16.0 * self.boundary.beta * self.boundary.mass_ratio * self.viscosity)
 
@@ -264,9 +304,12 @@ SECTION_TYPES = {f.name: f.default_factory for f in dataclasses.fields(Scene)
 SECTIONS = set(SECTION_TYPES)
 
 CHOICES = {
-    "scheme": ("paper",),
+    "scheme": ("paper", "accurate"),
+    "accurate.viscosity": ("morris", "artificial"),
+    "accurate.walls": ("dummy", "monaghan_kajtar"),
+    "accurate.outlet": ("non_reflecting", "pressure"),
     "domain.side_walls": ("no_slip", "free_slip", "periodic"),
-    "body.shape": ("circle", "none"),
+    "body.shape": ("circle", "square", "none"),
     "inflow.profile": ("uniform", "parabolic", "none"),
     "sph.tensile": ("paper", "monaghan2000", "off"),
     "sph.viscosity_pairs": ("approaching", "all"),
@@ -280,7 +323,9 @@ RANGES = {
     "t_end": (0.0, 1e7, False), "dt": (0.0, 1.0, True),
     "domain.length": (0.0, 1e4, False), "domain.width": (0.0, 1e4, False),
     "body.diameter": (0.0, 1e4, False), "body.center_x": (None, None, True),
-    "body.center_y": (None, None, True),
+    "body.center_y": (None, None, True), "body.angle": (-360.0, 360.0, True),
+    "accurate.delta": (0.0, 1.0, True), "accurate.shifting": (0.0, 20.0, True),
+
     "inflow.velocity": (0.0, 1e4, False), "inflow.layers": (3, 50, True),
     "outflow.layers": (3, 50, True),
     "fluid.rho0": (0.0, 1e6, False), "fluid.gamma": (1.0, 20.0, True),
@@ -390,8 +435,29 @@ def _apply(flat: dict[str, Any], explicit: set[str]) -> Scene:
         raise SceneError("re and nu: give the Reynolds number or the viscosity, not both")
     built = {name: SECTION_TYPES[name](**values) for name, values in sections.items()}
     scene = Scene(**top, **built)
+    _check_scheme_keys(scene, explicit)
     check_consistency(scene)
     return scene
+
+
+PAPER_ONLY_KEYS = ("sph.tensile", "sph.tensile_exponent", "sph.viscosity_pairs", "sph.xsph_eps",
+                   "sph.xsph_continuity", "sph.shepard_every", "sph.euler_every")
+
+
+def _check_scheme_keys(scene: Scene, explicit: set[str]) -> None:
+    """A key set to a non-default value that the chosen scheme ignores is an error, not a silent
+    no-op (a scene file may list every key at its default, as paper_cylinder.toml does)."""
+    default = _flatten(Scene().to_dict())
+    current = _flatten(scene.to_dict())
+    for key in sorted(explicit):
+        if current.get(key) == default.get(key):
+            continue
+        if scene.scheme != "accurate" and key.startswith("accurate."):
+            raise SceneError(f"{key}: only used by scheme=accurate (this scene runs scheme={scene.scheme})")
+        if scene.scheme == "accurate" and key in PAPER_ONLY_KEYS:
+            raise SceneError(f"{key}: only used by scheme=paper (this scene runs scheme=accurate)")
+        if scene.dummy_walls and key in ("boundary.beta", "boundary.mass_ratio"):
+            raise SceneError(f"{key}: only used by Monaghan-Kajtar walls (accurate.walls=dummy here)")
 
 
 def _unknown(key: str) -> str:
@@ -409,13 +475,13 @@ def check_consistency(scene: Scene) -> None:
     if d.length / scene.dp * d.width / scene.dp > 5e7:
         raise SceneError(f"dp: {scene.dp} gives more than 5e7 particles; choose a larger spacing")
     if scene.has_body:
-        r = 0.5 * b.diameter
+        r = scene.body_half_extent
         if b.diameter / scene.dp < 4:
             raise SceneError(f"dp: {scene.dp} does not resolve the body (body.diameter / dp = "
                              f"{b.diameter / scene.dp:.2f}, need >= 4)")
         margin = 2 * scene.h
         room = min(d.length, d.width if scene.has_walls else d.length)
-        if b.diameter + 2 * margin > room:
+        if 2 * r + 2 * margin > room:
             raise SceneError(f"body.diameter: {b.diameter} does not fit in the {d.length} x {d.width} domain "
                              f"with a kernel support of fluid around it (at most {room - 2 * margin:.4g})")
         if not (r + margin <= b.center_x <= d.length - r - margin):

@@ -11,11 +11,12 @@ import taichi as ti
 from .geometry import build_layout, estimate_capacity
 from .neighbours import CellGrid
 from .open_boundaries import ramp_factor
+from .accurate_scheme import AccurateScheme
 from .paper_scheme import PaperScheme
 from .scene import Scene
 from .state import BODY, FLUID, INFLOW, OUTFLOW, WALL, ParticleState
 
-SCHEMES = {"paper": PaperScheme}
+SCHEMES = {"paper": PaperScheme, "accurate": AccurateScheme}
 HISTORY_CHUNK = 1024
 
 
@@ -65,37 +66,23 @@ class Simulation:
         return int(self.state.count[None])
 
     def step(self) -> None:
-        """Advance one time step with the scene's integrator (one rate evaluation per step)."""
+        """Advance one time step with the scheme's integrator (one rate evaluation per step) and
+        record the force on the body of that evaluation every ``output.force_every`` steps."""
         scene, scheme, n = self.scene, self.scheme, self.step_count
         st = scene.start
         ramp = ramp_factor(n, st.damping_steps, st.ramp_steps, st.ramp_shape)
         damp = self.damping_factor if n < st.damping_steps else 1.0
-        self._evaluate_rates(n)
-        scheme.verlet_step(self.dt, int(n % scene.sph.euler_every == 0), ramp, damp)
-        self.particle_steps += self.particle_count
-        self.step_count += 1
-        if self.state.overflow[None]:
-            raise CapacityError(f"particle capacity {self.state.capacity} exceeded at step {n} "
-                                f"(t = {self.time:.4g} s): the inflow could not spawn")
-
-    def _evaluate_rates(self, n: int) -> None:
-        """Sort, filter every ``shepard_every`` steps, then the EOS and the fused rate loop at
-        step ``n``; records the body force of this evaluation."""
-        scene, scheme = self.scene, self.scheme
-        finish = getattr(scheme, "sort_finish", None)   # the EOS, run inside the sort's last loop
-        self.grid.sort(self.state, finish)
-        every = scene.sph.shepard_every
-        if every > 0 and n > 0 and n % every == 0:
-            scheme.shepard_filter()
-            scheme.equation_of_state()
-        elif finish is None:
-            scheme.equation_of_state()
-        scheme.compute_rates()
+        scheme.advance(n, self.dt, ramp, damp)
         if self.has_body and n % scene.output.force_every == 0:
             scheme.reduce_body_force(self._history, len(self._pending))
             self._pending.append(n)
             if len(self._pending) == HISTORY_CHUNK:
                 self._flush_history()
+        self.particle_steps += self.particle_count
+        self.step_count += 1
+        if self.state.overflow[None]:
+            raise CapacityError(f"particle capacity {self.state.capacity} exceeded at step {n} "
+                                f"(t = {self.time:.4g} s): the inflow could not spawn")
 
     def run_steps(self, steps: int) -> None:
         for _ in range(int(steps)):
@@ -125,7 +112,10 @@ class Simulation:
         included), the step and particle-step counters (the time, the Shepard/Euler cadence and
         the ramp follow from the step) and the force history so far."""
         history = self.force_history()
-        return {"records": self.state.records(), "step_count": self.step_count,
+        records = self.state.records()
+        if hasattr(self.scheme, "extra_records"):   # scheme scratch a resume needs (prefixed "scheme_")
+            records.update({f"scheme_{k}": v for k, v in self.scheme.extra_records().items()})
+        return {"records": records, "step_count": self.step_count,
                 "particle_steps": self.particle_steps, "dt": self.dt,
                 "history_steps": history["step"],
                 "history": np.stack([history["fx_pressure"], history["fy_pressure"],
@@ -135,7 +125,10 @@ class Simulation:
         """Continue from :meth:`state_dict` of a simulation of the same scene."""
         if abs(float(data["dt"]) - self.dt) > 1e-12 * self.dt:
             raise ValueError(f"checkpoint time step {float(data['dt']):.6g} s differs from this scene's {self.dt:.6g} s")
-        self.state.restore(data["records"])
+        records = data["records"]
+        self.state.restore({k: v for k, v in records.items() if not k.startswith("scheme_")})
+        if hasattr(self.scheme, "load_extra_records"):
+            self.scheme.load_extra_records({k[7:]: v for k, v in records.items() if k.startswith("scheme_")})
         self.step_count = int(data["step_count"])
         self.particle_steps = int(data["particle_steps"])
         self._pending = []

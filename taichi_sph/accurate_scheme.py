@@ -1,0 +1,343 @@
+"""The accurate scheme: weakly compressible SPH with laminar viscosity, dummy-particle walls,
+density diffusion, particle shifting and a non-reflecting outlet.
+
+Each ingredient is a term of its own (``[accurate]`` keys of the scene) and compiled out with
+``ti.static`` when switched off:
+
+- ``viscosity = "morris"``: laminar viscosity, Morris, Fox & Zhu (1997); "artificial" is the
+  Monaghan (2005) form on all pairs with alpha from nu = alpha h c0 / 8;
+- ``walls = "dummy"``: walls and body of dummy particles, Adami, Hu & Adams (2012) J. Comput.
+  Phys. 231:7057: each dummy particle w takes the pressure extrapolated from the fluid,
+
+      P_w = (sum_f P_f W_wf + (g - a_w) . sum_f rho_f r_wf W_wf) / sum_f W_wf        (eq. 27)
+
+  its density from the inverse equation of state, and the ghost velocity v_w = 2 v_wall - v~_w,
+  v~_w = sum_f v_f W_wf / sum_f W_wf (eqs. 22-23), which enforces no slip in the viscous term;
+  free-slip side walls leave the viscous term with the wall out. "monaghan_kajtar" keeps the
+  paper's repulsive boundary particles;
+- ``delta``: delta-SPH density diffusion (Molteni & Colagrossi 2009), replacing the Shepard filter;
+- ``shifting``: particle shifting of Lind et al. (2012);
+- ``outlet = "non_reflecting"``: the characteristic outlet of :mod:`taichi_sph.open_boundaries`.
+
+Momentum and continuity for a fluid particle i:
+
+    dv_i/dt = -sum_j m_j (P_i/rho_i^2 + P_j/rho_j^2) grad_i W_ij + (viscous term) + g
+    d rho_i/dt = sum_j m_j (v_i - v_j) . grad_i W_ij + (density diffusion)
+
+with j over fluid, inflow, outflow and dummy particles (a dummy's velocity in the continuity
+equation is the wall's own, zero). Time integration is symplectic Euler with the density first,
+in two neighbour loops per step:
+
+    rho^{n+1} = rho^n + dt (d rho/dt)(x^n, v^n)               (continuity loop, then the EOS)
+    v^{n+1} = v^n + dt a(x^n, rho^{n+1}, v^n)                 (momentum loop)
+    x^{n+1} = x^n + dt v^{n+1} + dr_shift
+
+Updating density and velocity one after the other is what makes the acoustic part stable
+(for dt omega < 2). A single loop giving both rates from the same state, followed by a
+kick-drift-kick, is forward Euler for the acoustic waves: tried first, it grew a standing
+density wave upstream of the body until the run blew up (dp = 0.05, Re 20, t = 3.5 s); the
+paper's scheme avoids it with the Verlet leap over 2 dt.
+
+The force on the body is the reaction of the body's dummy particles on the fluid, split into
+the pressure term and the viscous term, summed (f64) in the rate loop.
+"""
+import taichi as ti
+
+from .accurate_terms import density_diffusion_ij, morris_viscosity_ij, shifting_gradient_ij
+from .equation_of_state import tait_density, tait_pressure, tait_sound_speed
+from .open_boundaries import OpenBoundaries
+from .smoothing import boundary_phi, wendland_c2, wendland_c2_dwdr_over_r, wendland_c2_np
+from .state import BODY, FLUID, INFLOW, OUTFLOW, WALL, is_boundary, is_fluid_like
+from .terms import artificial_viscosity_ij, boundary_repulsion_ib, continuity_ij, pressure_ij
+
+SHIFT_CAP = 0.1   # largest shift per step, in h (a safety bound of ours, not from the sources)
+
+
+@ti.data_oriented
+class AccurateScheme:
+    """Rates and kick-drift-kick update of the accurate scheme for one scene."""
+
+    def __init__(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool = False,
+                 fused: bool = True):
+        self.state, self.grid = state, grid
+        self.deterministic = bool(deterministic)
+        a, f, b = scene.accurate, scene.fluid, scene.boundary
+        self.h = float(scene.h)
+        self.inv_h = 1.0 / self.h
+        self.inv_h2 = 1.0 / self.h**2
+        self.inv_h4 = 1.0 / self.h**4
+        self.eta2 = float(0.01 * self.h**2)
+        self.mass = float(scene.particle_mass)
+        self.rho0 = float(f.rho0)
+        self.gamma = float(f.gamma)
+        self.c0 = float(scene.c0)
+        self.b_tait = float(scene.c0**2 * f.rho0 / f.gamma)
+        self.p_background = float(scene.background_pressure)
+        self.nu = float(scene.viscosity)
+        self.morris = a.viscosity == "morris"
+        self.alpha = float(scene.alpha)                       # for viscosity = "artificial"
+        self.dummy = a.walls == "dummy"
+        self.delta_h_c0 = float(a.delta * scene.h * scene.c0)
+        self.has_delta = a.delta > 0.0
+        self.shift_a_h = float(a.shifting * scene.h)
+        self.has_shifting = a.shifting > 0.0
+        self.shift_cap = float(SHIFT_CAP * scene.h)
+        self.inv_w_dp = float(1.0 / wendland_c2_np(1.0 / scene.sph.h_factor, scene.h))
+        self.body_force = ti.math.vec2(scene.sph.body_force_x, scene.sph.body_force_y)
+        self.has_boundary = has_walls or has_body
+        self.has_body = has_body
+        self.wall_no_slip = has_walls and scene.domain.side_walls == "no_slip"
+        # Monaghan-Kajtar walls (accurate.walls = "monaghan_kajtar")
+        self.mass_b = float(b.mass_ratio * self.mass)
+        self.k_over_beta = float(scene.boundary_K / b.beta)
+        self.mass_factor = float(2.0 * self.mass_b / (self.mass + self.mass_b))
+        self.tiny_r2 = float(1e-8 * self.h**2)
+        self.has_inflow = scene.has_inflow
+        self.outlet = a.outlet
+        self.open = OpenBoundaries(scene, state, outlet=a.outlet) if self.has_inflow else None
+        cap = state.capacity
+        if self.has_boundary and self.dummy:
+            self.ghost_v = ti.Vector.field(2, ti.f32, shape=cap)   # Adami ghost velocity of dummies
+        if self.has_shifting:
+            self.grad_c = ti.Vector.field(2, ti.f32, shape=cap)    # concentration gradient of shifting
+        if self.has_inflow:
+            self.open_w = ti.field(ti.f32, shape=cap)
+            self.open_v = ti.Vector.field(2, ti.f32, shape=cap)
+            self.open_rho = ti.field(ti.f32, shape=cap)
+        if self.has_body:
+            self.force_sum = ti.Vector.field(4, ti.f64, shape=())
+
+    def active_terms(self) -> list[str]:
+        terms = ["continuity", "tait_eos", "pressure",
+                 "morris_viscosity" if self.morris else "artificial_viscosity(all pairs)", "symplectic_euler"]
+        if self.has_delta:
+            terms.append("density_diffusion")
+        if self.has_shifting:
+            terms.append("particle_shifting")
+        if self.has_boundary:
+            terms.append("dummy_walls" if self.dummy else "boundary_repulsion")
+            if self.has_body or self.wall_no_slip:
+                terms.append("boundary_viscosity")
+        if self.has_body:
+            terms.append("body_force_reduction")
+        if self.has_inflow:
+            terms += ["inflow_buffer", f"outflow_buffer({self.outlet})"]
+        if self.body_force[0] != 0.0 or self.body_force[1] != 0.0:
+            terms.append("body_force")
+        return terms
+
+    # ---- equation of state -----------------------------------------------------------------
+    @ti.func
+    def _particle_eos(self, i: ti.i32):
+        p = ti.static(self.state.p)
+        if is_fluid_like(p.kind[i]):
+            rho = p.rho[i]
+            pressure = tait_pressure(rho, self.rho0, self.b_tait, self.gamma) + self.p_background
+            self.state.p_over_rho2[i] = pressure / (rho * rho)
+            self.state.sound[i] = tait_sound_speed(rho, self.rho0, self.c0, self.gamma)
+
+    # ---- dummy walls -------------------------------------------------------------------------
+    @ti.kernel
+    def extrapolate_walls(self):
+        """Pressure, density and ghost velocity of every dummy particle (Adami et al. 2012, eqs.
+        22-23 and 27 of the module docstring); walls are at rest (a_w = 0, v_wall = 0)."""
+        p = ti.static(self.state.p)
+        for i in range(self.state.count[None]):
+            if is_boundary(p.kind[i]):
+                acc = ti.Struct(w=0.0, wp=0.0, wrho_r=ti.math.vec2(0.0, 0.0), wv=ti.math.vec2(0.0, 0.0))
+                self.grid.for_each_neighbour(i, p.x, self._wall_pair, acc)
+                pressure = self.p_background
+                ghost = ti.math.vec2(0.0, 0.0)
+                if acc.w > 0.0:
+                    pressure = (acc.wp + self.body_force.dot(acc.wrho_r)) / acc.w
+                    ghost = -acc.wv / acc.w
+                rho = tait_density(pressure - self.p_background, self.rho0, self.b_tait, self.gamma)
+                p.rho[i] = rho
+                self.state.p_over_rho2[i] = pressure / (rho * rho)
+                self.state.sound[i] = tait_sound_speed(rho, self.rho0, self.c0, self.gamma)
+                self.ghost_v[i] = ghost
+
+    @ti.func
+    def _wall_pair(self, i: ti.i32, j: ti.i32, r_ij: ti.math.vec2, r2: ti.f32, acc: ti.template()):
+        p = ti.static(self.state.p)
+        if is_fluid_like(p.kind[j]):
+            w = wendland_c2(ti.sqrt(r2) * self.inv_h, self.inv_h2)
+            rho_j = p.rho[j]
+            acc.w += w
+            acc.wp += w * self.state.p_over_rho2[j] * rho_j * rho_j
+            acc.wrho_r += (w * rho_j) * r_ij
+            acc.wv += w * p.v[j]
+
+    # ---- loop 1: continuity -------------------------------------------------------------------
+    @ti.kernel
+    def compute_density_rate(self):
+        """d rho/dt (continuity plus density diffusion) and the shifting gradient of every fluid
+        particle at (x^n, v^n); inflow and outflow particles get the Shepard sums of the fluid."""
+        p = ti.static(self.state.p)
+        for i in range(self.state.count[None]):
+            zero = ti.math.vec2(0.0, 0.0)
+            if p.kind[i] == FLUID:
+                acc = ti.Struct(v_i=p.v[i], rho_i=p.rho[i], drho=0.0, grad_c=zero)
+                self.grid.for_each_neighbour(i, p.x, self._continuity_pair, acc)
+                self.state.drho[i] = acc.drho
+                if ti.static(self.has_shifting):
+                    self.grad_c[i] = acc.grad_c
+            else:
+                self.state.drho[i] = 0.0
+                if ti.static(self.has_shifting):
+                    self.grad_c[i] = zero
+                if ti.static(self.has_inflow):
+                    if p.kind[i] == OUTFLOW or p.kind[i] == INFLOW:
+                        out = ti.Struct(w=0.0, wv=zero, wrho=0.0)
+                        self.grid.for_each_neighbour(i, p.x, self.open.shepard_pair, out)
+                        self.open_w[i] = out.w
+                        self.open_v[i] = out.wv
+                        self.open_rho[i] = out.wrho
+
+    @ti.func
+    def _continuity_pair(self, i: ti.i32, j: ti.i32, r_ij: ti.math.vec2, r2: ti.f32, acc: ti.template()):
+        p = ti.static(self.state.p)
+        kind_j = p.kind[j]
+        q = ti.sqrt(r2) * self.inv_h
+        if is_fluid_like(kind_j):
+            grad_w = wendland_c2_dwdr_over_r(q, self.inv_h4) * r_ij
+            rho_j = p.rho[j]
+            acc.drho += continuity_ij(self.mass, acc.v_i - p.v[j], grad_w)
+            if ti.static(self.has_delta):
+                acc.drho += density_diffusion_ij(self.delta_h_c0, acc.rho_i, rho_j, self.mass / rho_j, r_ij, r2,
+                                                 grad_w, self.eta2)
+            if ti.static(self.has_shifting):
+                acc.grad_c += shifting_gradient_ij(self.mass / rho_j, wendland_c2(q, self.inv_h2) * self.inv_w_dp,
+                                                   grad_w)
+        elif ti.static(self.has_boundary and self.dummy):
+            if is_boundary(kind_j):   # the wall is at rest; its density is the last extrapolated one
+                grad_w = wendland_c2_dwdr_over_r(q, self.inv_h4) * r_ij
+                acc.drho += continuity_ij(self.mass, acc.v_i, grad_w)
+                if ti.static(self.has_shifting):
+                    acc.grad_c += shifting_gradient_ij(self.mass / p.rho[j],
+                                                       wendland_c2(q, self.inv_h2) * self.inv_w_dp, grad_w)
+
+    @ti.kernel
+    def update_density(self, dt: ti.f32):
+        """rho^{n+1} = rho^n + dt (d rho/dt), then the EOS of every fluid-like particle."""
+        p = ti.static(self.state.p)
+        for i in range(self.state.count[None]):
+            if p.kind[i] == FLUID:
+                p.rho[i] += dt * self.state.drho[i]
+            self._particle_eos(i)
+
+    # ---- loop 2: momentum ---------------------------------------------------------------------
+    @ti.kernel
+    def compute_acceleration(self):
+        """dv/dt of every fluid particle at (x^n, rho^{n+1}, v^n), and the force on the body."""
+        p = ti.static(self.state.p)
+        if ti.static(self.has_body):
+            self.force_sum[None] = ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64)
+        for i in range(self.state.count[None]):
+            zero = ti.math.vec2(0.0, 0.0)
+            if p.kind[i] == FLUID:
+                acc = ti.Struct(v_i=p.v[i], rho_i=p.rho[i], p_i=self.state.p_over_rho2[i], c_i=self.state.sound[i],
+                                dvdt=zero, f_p=zero, f_v=zero)
+                self.grid.for_each_neighbour(i, p.x, self._momentum_pair, acc)
+                self.state.acc[i] = acc.dvdt + self.body_force
+                if ti.static(self.has_body):
+                    fp, fv = acc.f_p, acc.f_v
+                    if fp.x != 0.0 or fp.y != 0.0 or fv.x != 0.0 or fv.y != 0.0:
+                        self.force_sum[None] += -self.mass * ti.Vector([fp.x, fp.y, fv.x, fv.y], ti.f64)
+            else:
+                self.state.acc[i] = zero
+
+    @ti.func
+    def _viscous(self, m_j: ti.f32, v_ij: ti.math.vec2, r_ij: ti.math.vec2, r2: ti.f32, r_len: ti.f32,
+                 grad_w: ti.math.vec2, rho_i: ti.f32, rho_j: ti.f32, c_i: ti.f32, c_j: ti.f32) -> ti.math.vec2:
+        out = ti.math.vec2(0.0, 0.0)
+        if ti.static(self.morris):
+            out = morris_viscosity_ij(m_j, self.nu, rho_i, rho_j, v_ij, r_ij, r2, grad_w, self.eta2)
+        else:
+            out = -m_j * artificial_viscosity_ij(self.alpha, True, v_ij, r_ij, r_len, c_i, c_j, rho_i, rho_j) * grad_w
+        return out
+
+    @ti.func
+    def _momentum_pair(self, i: ti.i32, j: ti.i32, r_ij: ti.math.vec2, r2: ti.f32, acc: ti.template()):
+        p = ti.static(self.state.p)
+        kind_j = p.kind[j]
+        r_len = ti.sqrt(r2)
+        q = r_len * self.inv_h
+        if is_fluid_like(kind_j):
+            grad_w = wendland_c2_dwdr_over_r(q, self.inv_h4) * r_ij
+            acc.dvdt += -self.mass * pressure_ij(acc.p_i, self.state.p_over_rho2[j]) * grad_w
+            acc.dvdt += self._viscous(self.mass, acc.v_i - p.v[j], r_ij, r2, r_len, grad_w, acc.rho_i, p.rho[j],
+                                      acc.c_i, self.state.sound[j])
+        elif ti.static(self.has_boundary):
+            if is_boundary(kind_j):
+                f_p = ti.math.vec2(0.0, 0.0)
+                f_v = ti.math.vec2(0.0, 0.0)
+                if ti.static(self.dummy):
+                    grad_w = wendland_c2_dwdr_over_r(q, self.inv_h4) * r_ij
+                    f_p = -self.mass * pressure_ij(acc.p_i, self.state.p_over_rho2[j]) * grad_w
+                    if kind_j == BODY or ti.static(self.wall_no_slip):
+                        f_v = self._viscous(self.mass, acc.v_i - self.ghost_v[j], r_ij, r2, r_len, grad_w,
+                                            acc.rho_i, p.rho[j], acc.c_i, self.state.sound[j])
+                elif r2 > self.tiny_r2:   # Monaghan-Kajtar walls, as in the paper's scheme
+                    f_p = boundary_repulsion_ib(self.k_over_beta, self.mass_factor, r_ij, r2, boundary_phi(q))
+                    if kind_j == BODY or ti.static(self.wall_no_slip):
+                        grad_w = wendland_c2_dwdr_over_r(q, self.inv_h4) * r_ij
+                        f_v = self._viscous(self.mass_b, acc.v_i, r_ij, r2, r_len, grad_w, acc.rho_i, self.rho0,
+                                            acc.c_i, self.c0)
+                acc.dvdt += f_p + f_v
+                if ti.static(self.has_body):
+                    if kind_j == BODY:
+                        acc.f_p += f_p
+                        acc.f_v += f_v
+
+    # ---- force on the body -----------------------------------------------------------------
+    def reduce_body_force(self, history, slot: int) -> None:
+        """(Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) [N/m] of the last momentum loop."""
+        self._store_body_force(history, slot)
+
+    @ti.kernel
+    def _store_body_force(self, history: ti.template(), slot: ti.i32):
+        history[slot] = self.force_sum[None]
+
+    # ---- time integration ------------------------------------------------------------------
+    def advance(self, step: int, dt: float, ramp: float, damp: float) -> None:
+        """One step: sort, continuity loop, density update and EOS, dummy walls, momentum loop,
+        then velocity and position (symplectic Euler, see the module docstring)."""
+        self.grid.sort(self.state)
+        self.compute_density_rate()
+        self.update_density(dt)
+        if self.has_boundary and self.dummy:
+            self.extrapolate_walls()
+        self.compute_acceleration()
+        self.update_motion(dt, ramp, damp)
+
+    @ti.kernel
+    def update_motion(self, dt: ti.f32, ramp: ti.f32, damp: ti.f32):
+        """v^{n+1} = v^n + dt a, x^{n+1} = x^n + dt v^{n+1} + dr_i with the shift
+        dr_i = -A h |v_i| dt grad C_i (Lind et al. 2012, eq. 26; capped at SHIFT_CAP h);
+        ``damp`` < 1 during the start-up damping. Inflow and outflow particles move with their
+        imposed or extrapolated velocities."""
+        p = ti.static(self.state.p)
+        ti.loop_config(serialize=self.deterministic)   # inflow spawns append in a fixed order
+        for i in range(self.state.count[None]):
+            kind = p.kind[i]
+            if kind == FLUID:
+                v = (p.v[i] + dt * self.state.acc[i]) * damp
+                dx = dt * v
+                if ti.static(self.has_shifting):
+                    shift = -self.shift_a_h * v.norm() * dt * self.grad_c[i]
+                    size = shift.norm()
+                    if size > self.shift_cap:
+                        shift *= self.shift_cap / size
+                    dx += shift
+                p.x[i] = self.grid.wrap(p.x[i] + dx)
+                p.v[i] = v
+                if ti.static(self.has_inflow):
+                    self.open.enter_outflow(i)
+            elif ti.static(self.has_inflow):
+                if kind == INFLOW:
+                    self.open.extrapolate_inflow(i, self.open_w[i], self.open_rho[i])
+                    self.open.advance_inflow(i, dt, ramp)
+                elif kind == OUTFLOW:
+                    self.open.extrapolate_outflow(i, self.open_w[i], self.open_v[i], self.open_rho[i], ramp)
+                    self.open.advance_outflow(i, dt)
