@@ -35,10 +35,12 @@ class Case:
         return load_scene(self.scene, {k: str(v) for k, v in self.overrides.items()})
 
     def cost(self) -> float:
-        """Particle-steps estimate, to start the longest cases first."""
+        """Particle-steps estimate, to start the longest cases first (the accurate scheme walks
+        the neighbours twice per step: counted double)."""
         s = self.resolved()
         d = s.domain
-        return d.length * d.width / s.dp**2 * s.t_end / s.time_step
+        loops = 2.0 if s.scheme == "accurate" else 1.0
+        return loops * d.length * d.width / s.dp**2 * s.t_end / s.time_step
 
 
 def _with_start(scene: str | None, overrides: dict, damping_s: float, ramp_s: float) -> dict:
@@ -109,6 +111,67 @@ def build_cases(quick: bool = False) -> list[Case]:
                 ov = {"dp": dp, "sph.viscosity_pairs": pairs}
                 cases.append(Case(f"{group}_{pairs}_n{round(1.0 / dp)}", group, str(SCENES / scene), ov,
                                   {"dp": dp, "pairs": pairs, "n": round(1.0 / dp)}))
+    cases += accurate_cases(quick)
+    return cases
+
+
+# the accurate scheme (issue 6): ladder, wide domain, confinement, ablation, analytic, Schafer-Turek
+ABLATION = (("viscosity", {"accurate.viscosity": "artificial"}), ("walls", {"accurate.walls": "monaghan_kajtar"}),
+            ("delta", {"accurate.delta": 0.0}), ("shifting", {"accurate.shifting": 0.0}),
+            ("outlet", {"accurate.outlet": "pressure"}), ("background_pressure", {"fluid.background_pressure": 0.0}))
+ABLATION_RE = 100
+CONFINEMENT_WIDTHS = (5.0, 20.0)   # 20 D and 80 D, beside the 40 D wide domain (10 m)
+SCHAFER_TUREK = "schafer_turek_2d1.toml"
+LONG_CASE = 1.2e10   # particle-steps (two loops each) above which a full-set case is listed, not run, on 2 CPU cores
+
+
+def accurate_cases(quick: bool = False) -> list[Case]:
+    acc = {"scheme": "accurate"}
+    cases: list[Case] = []
+    ladder_dp = (0.0625, 0.05) if quick else (0.04, 0.02, 0.01)
+    for re in ((20, 100) if quick else LADDER_RES):
+        for dp in ladder_dp:
+            ov = _with_start(None, {**acc, "re": re, "dp": dp, "domain.side_walls": "free_slip"}, DAMPING_S,
+                             QUICK_RAMP_S if quick else RAMP_S)
+            ov.update(_cylinder_timing(re, quick))
+            meta = {"re": re, "dp": dp, "d_over_dp": 0.25 / dp, "scheme": "accurate"}
+            case = Case(f"accurate_ladder_re{re}_D{0.25 / dp:g}", "accurate_ladder", None, ov, meta)
+            if not quick and case.cost() > LONG_CASE:
+                meta["skip"] = (f"not run: {case.cost():.2g} particle-steps, about {case.cost() / 1.5e6 / 3600:.1f} h "
+                                f"on a 2-core CPU; run it with a GPU")
+            cases.append(case)
+    wide = str(SCENES / "unbounded_cylinder.toml")
+    dp = 0.0625 if quick else 0.04
+    for re in ((20,) if quick else LADDER_RES):
+        ov = _with_start(wide, {**acc, "re": re, "dp": dp}, DAMPING_S, WIDE_RAMP_S)
+        timing = _cylinder_timing(re, quick)
+        timing["t_end"] += WIDE_RAMP_S - (QUICK_RAMP_S if quick else RAMP_S)
+        ov.update(timing)
+        cases.append(Case(f"accurate_unbounded_re{re}", "accurate_unbounded", wide, ov,
+                          {"re": re, "dp": dp, "d_over_dp": 0.25 / dp, "width_d": 40.0}))
+        if re == 20 and not quick:   # confinement: the same case with the side walls 20 D and 80 D apart
+            for width in CONFINEMENT_WIDTHS:
+                ovw = {**ov, "domain.width": width, "body.center_y": width / 2}
+                cases.append(Case(f"accurate_unbounded_re{re}_W{width / 0.25:g}", "accurate_confinement", wide, ovw,
+                                  {"re": re, "dp": dp, "d_over_dp": 0.25 / dp, "width_d": width / 0.25}))
+    if not quick:   # ablation: each ingredient off in turn, Re 100 in the free-slip channel at D/dp = 6.25
+        for name, change in ABLATION:
+            ov = _with_start(None, {**acc, "re": ABLATION_RE, "dp": 0.04, "domain.side_walls": "free_slip", **change},
+                             DAMPING_S, RAMP_S)
+            ov.update(_cylinder_timing(ABLATION_RE, quick))
+            cases.append(Case(f"ablation_no_{name}", "ablation", None, ov, {"re": ABLATION_RE, "off": name, "dp": 0.04}))
+    for group, scene, dps in (("poiseuille", "poiseuille.toml", (0.05, 0.025) if quick else (0.05, 0.025, 0.0125)),
+                              ("taylor_green", "taylor_green.toml", (0.05, 0.025) if quick else (0.04, 0.02, 0.01))):
+        for dp in dps:
+            cases.append(Case(f"{group}_accurate_n{round(1.0 / dp)}", f"{group}_accurate", str(SCENES / scene),
+                              {**acc, "dp": dp}, {"dp": dp, "n": round(1.0 / dp), "scheme": "accurate"}))
+    st = str(SCENES / SCHAFER_TUREK)
+    for scheme, dps in (("accurate", (0.01,) if quick else (0.01, 0.005)), ("paper", () if quick else (0.01,))):
+        for dp in dps:
+            ov = {"scheme": scheme, "dp": dp}
+            ov = _with_start(st, ov, 0.5, 4.0)
+            cases.append(Case(f"schafer_turek_{scheme}_D{0.1 / dp:g}", "schafer_turek", st, ov,
+                              {"scheme": scheme, "dp": dp, "d_over_dp": 0.1 / dp}))
     return cases
 
 

@@ -174,6 +174,8 @@ class AccurateScheme:
         """d rho/dt (continuity plus density diffusion) and the shifting gradient of every fluid
         particle at (x^n, v^n); inflow and outflow particles get the Shepard sums of the fluid."""
         p = ti.static(self.state.p)
+        if ti.static(self.has_inflow):
+            self.open.reset_outlet_mean()
         for i in range(self.state.count[None]):
             zero = ti.math.vec2(0.0, 0.0)
             if p.kind[i] == FLUID:
@@ -193,6 +195,7 @@ class AccurateScheme:
                         self.open_w[i] = out.w
                         self.open_v[i] = out.wv
                         self.open_rho[i] = out.wrho
+                        self.open.add_to_outlet_mean(i, out.w, out.wv, out.wrho)
 
     @ti.func
     def _continuity_pair(self, i: ti.i32, j: ti.i32, r_ij: ti.math.vec2, r2: ti.f32, acc: ti.template()):

@@ -25,11 +25,16 @@ Two outlet conditions (``outlet``):
 - "pressure": velocity extrapolated, density held at rho0 (gauge pressure 0). A fixed pressure
   reflects an arriving pressure wave with the opposite sign, back towards the body.
 - "non_reflecting" (the accurate scheme's default): the one-dimensional characteristic condition
-  of Lastiwka, Basa & Quinlan (2009, Int. J. Numer. Meth. Fluids 61:709), as in Thompson's (1987)
-  non-reflecting boundaries. The outgoing Riemann invariant J+ = u + P/(rho0 c0) is taken from the
-  fluid (Shepard average) and the incoming one J- = u - P/(rho0 c0) from the far field (u = U
-  ramp, P = 0): u_b = (J+ + J-)/2, P_b = rho0 c0 (J+ - J-)/2, so a wave leaving the domain is not
-  sent back.
+  of Thompson (1987, J. Comput. Phys. 68:1) and Lastiwka, Basa & Quinlan (2009, Int. J. Numer.
+  Meth. Fluids 61:709), applied to the cross-section mean of the outlet, with the transverse
+  profile extrapolated with zero gradient. Over the outflow particles, the mean outgoing
+  invariant J+ = u_bar + P_bar/(rho0 c0) comes from the fluid (Shepard averages) and the
+  incoming one J- = U ramp - 0/(rho0 c0) from the far field, so the mean outlet state is
+  u_b = (J+ + J-)/2, P_b = rho0 c0 (J+ - J-)/2; each outflow particle takes its extrapolated u
+  and P shifted by (u_b - u_bar) and (P_b - P_bar). The plane acoustic waves, the longitudinal
+  modes of a channel, leave without reflection; applied particle by particle the condition would
+  turn every velocity deficit of the wake and of the wall boundary layers into a pressure of
+  order rho0 c0 du.
 """
 import math
 
@@ -52,6 +57,8 @@ class OpenBoundaries:
         self.c0 = float(scene.c0)
         self.gamma = float(scene.fluid.gamma)
         self.b_tait = float(scene.c0**2 * scene.fluid.rho0 / scene.fluid.gamma)
+        if self.non_reflecting:   # sums over the outflow particles: u, P, count (see reset_outlet_mean)
+            self.outlet_sum = ti.field(ti.f64, shape=3)
         self.x_outlet = float(scene.domain.length)
         self.x_remove = float(scene.domain.length + scene.outflow.layers * scene.dp)
         self.respawn_shift = float(scene.inflow.layers * scene.dp)
@@ -78,6 +85,22 @@ class OpenBoundaries:
             out.w += w
             out.wv += w * p.v[j]
             out.wrho += w * p.rho[j]
+
+    @ti.func
+    def reset_outlet_mean(self):
+        """Zero the outlet sums (call at the start of the loop that calls :meth:`add_to_outlet_mean`)."""
+        if ti.static(self.non_reflecting):
+            for k in ti.static(range(3)):
+                self.outlet_sum[k] = 0.0
+
+    @ti.func
+    def add_to_outlet_mean(self, i: ti.i32, w_sum: ti.f32, wv_sum: ti.math.vec2, wrho_sum: ti.f32):
+        """Add outflow particle i's extrapolated u and P to the outlet sums (non_reflecting only)."""
+        if ti.static(self.non_reflecting):
+            if self.state.p.kind[i] == OUTFLOW and w_sum > 0.0:
+                self.outlet_sum[0] += ti.f64(wv_sum.x / w_sum)
+                self.outlet_sum[1] += ti.f64(tait_pressure(wrho_sum / w_sum, self.rho0, self.b_tait, self.gamma))
+                self.outlet_sum[2] += 1.0
 
     @ti.func
     def advance_inflow(self, i: ti.i32, dt: ti.f32, ramp: ti.f32):
@@ -127,11 +150,16 @@ class OpenBoundaries:
             v = wv_sum / w_sum
             rho = self.rho0
             if ti.static(self.non_reflecting):
+                n = ti.max(self.outlet_sum[2], 1.0)
+                u_bar = ti.f32(self.outlet_sum[0] / n)
+                p_bar = ti.f32(self.outlet_sum[1] / n)
                 impedance = self.rho0 * self.c0
-                j_out = v.x + tait_pressure(wrho_sum / w_sum, self.rho0, self.b_tait, self.gamma) / impedance
+                j_out = u_bar + p_bar / impedance
                 j_in = self.u_mean * ramp
-                v.x = 0.5 * (j_out + j_in)
-                rho = tait_density(0.5 * impedance * (j_out - j_in), self.rho0, self.b_tait, self.gamma)
+                v.x += 0.5 * (j_out + j_in) - u_bar
+                pressure = tait_pressure(wrho_sum / w_sum, self.rho0, self.b_tait, self.gamma) \
+                    + 0.5 * impedance * (j_out - j_in) - p_bar
+                rho = tait_density(pressure, self.rho0, self.b_tait, self.gamma)
             p.v[i] = v
             p.v_prev[i] = v
             p.rho[i] = rho
