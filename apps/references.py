@@ -36,3 +36,13 @@ UNBOUNDED_SOURCE = "unbounded cylinder: Tritton 1959, Dennis & Chang 1970, Park 
 def williamson_st(re: float) -> float:
     """Williamson (1988) fit of the parallel-shedding Strouhal number, St = -3.3265/Re + 0.1816 + 1.6e-4 Re."""
     return -3.3265 / re + 0.1816 + 1.6e-4 * re
+
+# Schafer & Turek (1996), "Benchmark computations of laminar flow around a cylinder", in Flow
+# Simulation with High-Performance Computers II, Notes on Numerical Fluid Mechanics 52:547-566,
+# test 2D-1 (steady, Re 20, channel 2.2 m x 0.41 m, D = 0.1 m, coefficients with the mean inflow
+# speed U = 0.2 m/s): (value, lower bound, upper bound) of the groups' results, their Table 3.
+# recirculation_length_m is L_a = x_r - x_e, from the cylinder's rear (x_e = 0.25 m) along y = 0.2 m.
+SCHAFER_TUREK_2D1 = {"cd": (5.5795, 5.57, 5.59), "cl": (0.0106, 0.0104, 0.0110),
+                     "recirculation_length_m": (0.0845, 0.0842, 0.0852)}
+SCHAFER_TUREK_SOURCE = ("Schafer & Turek (1996), Notes Numer. Fluid Mech. 52:547, benchmark 2D-1 "
+                        "(Re 20, steady; C_D, C_L with the mean inflow speed)")

@@ -1,0 +1,158 @@
+"""The validation report on a fake case tree: the accurate scheme's sections, from made-up outputs.
+
+No simulation runs: each case folder gets a summary.json (and a final_state.npz where the report
+reads the flow field), written the way ``taichi-sph run`` writes them.
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from taichi_sph.state import FLUID
+from taichi_sph_apps import references as ref
+from taichi_sph_apps.validation_cases import build_cases
+from taichi_sph_apps.validation_report import evaluate, render_report, write_report
+
+CHANNEL_100 = ref.CHANNEL_FREESLIP[100]
+
+
+def _summary(case, status="ok", **values):
+    return {"status": status, "reason": values.pop("reason", None), "scene": case.resolved().to_dict(),
+            "particles": 1000, "steps": 100, "dt_s": case.resolved().time_step, "arch": "x64",
+            "active_terms": ["continuity"], **values}
+
+
+def _channel(err_cd, err_st, err_cl, wall):
+    """Coefficients of a free-slip-channel run at Re 100 with the given relative errors."""
+    return {"cd": CHANNEL_100["cd"] * (1 + err_cd), "cd_pressure": CHANNEL_100["cd_pressure"],
+            "cd_viscous": CHANNEL_100["cd_viscous"], "st": CHANNEL_100["st"] * (1 + err_st),
+            "cl_amplitude": CHANNEL_100["cl_amplitude"] * (1 + err_cl), "wall_time_s": wall}
+
+
+def _wake_state(scene, length_m):
+    """Fluid on the body's axis behind its rear, flowing back over ``length_m``, forward beyond."""
+    b = scene.body
+    rear = b.center_x + 0.5 * b.diameter
+    xs = np.arange(rear + 0.5 * scene.dp, rear + 5 * b.diameter, 0.5 * scene.dp)
+    u = np.where(xs < rear + length_m, -0.05, 0.1)
+    return {"x": np.stack([xs, np.full_like(xs, b.center_y)], axis=1), "v": np.stack([u, 0 * u], axis=1),
+            "kind": np.full(len(xs), FLUID), "time": np.array(15.0)}
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("validation")
+    cases = {c.name: c for c in build_cases()}
+    runs = {
+        "ladder_re100_D6.25": _channel(0.40, 0.30, 0.0, 50.0),
+        "ladder_re100_D12.5": _channel(0.20, -0.10, 0.0, 500.0),
+        "ladder_re100_D25": _channel(0.02, -0.01, 0.0, 5000.0),
+        "accurate_ladder_re100_D6.25": _channel(0.05, 0.01, 0.20, math.sqrt(50.0 * 500.0)),
+        "ablation_no_delta": _channel(0.10, 0.0, 0.20, 100.0),
+        "accurate_unbounded_re20": {"cd": 2.10, "st": None, "wall_time_s": 400.0},
+        "accurate_unbounded_re20_W20": {"cd": 2.20, "st": None, "wall_time_s": 200.0},
+        "accurate_unbounded_re20_W80": {"cd": 2.09, "st": None, "wall_time_s": 800.0},
+        "schafer_turek_accurate_D10": {"cd": 5.60, "cl_mean": 0.0300, "st": None, "wall_time_s": 300.0},
+    }
+    results = {}
+    for name, values in runs.items():
+        case = cases[name]
+        folder = out / "cases" / name
+        folder.mkdir(parents=True)
+        results[name] = _summary(case, **values)
+        (folder / "summary.json").write_text(json.dumps(results[name]))
+        if name.startswith("accurate_unbounded_re20") or name.startswith("schafer_turek"):
+            np.savez(folder / "final_state.npz", **_wake_state(case.resolved(), 0.0845 if "schafer" in name else 0.2325))
+    # a diverged run is not handed over by --report-only: the report finds it in its folder
+    walls = cases["ablation_no_walls"]
+    (out / "cases" / walls.name).mkdir(parents=True)
+    (out / "cases" / walls.name / "summary.json").write_text(
+        json.dumps(_summary(walls, "diverged", reason="density off by 40 % at step 900", wall_time_s=30.0)))
+    data = evaluate(list(cases.values()), results, out)
+    text = render_report(data, "test machine", "test", False, [])
+    return data, text, list(cases.values()), results, out
+
+
+def test_paper_part_has_no_accurate_numbers(report):
+    data, text, *_ = report
+    assert data["ladder"][100]["levels"][0]["err_cd"] == pytest.approx(0.40)
+    assert "accurate" not in json.dumps(data["ladder"])
+    assert text.index("## 5. Where the method misses") < text.index("## 6. The accurate scheme")
+
+
+def test_accurate_ladder_errors_and_skipped_rung(report):
+    data, text, *_ = report
+    block = data["accurate"]["ladder"][100]
+    base, _, finest = block["levels"]
+    assert base["err_cd"] == pytest.approx(0.05) and base["err_cl_amplitude"] == pytest.approx(0.20)
+    assert base["err_cd_pressure"] == pytest.approx(0.0, abs=1e-12)
+    assert finest["status"] == "not run" and "GPU" in finest["reason"]
+    assert block["finest_vs_richardson"]["cd"]["why"] == "D/dp 25 not run"
+    assert "Finest rung (D/dp 25) C_D against the Richardson value: not checked: D/dp 25 not run." in text
+    assert "| 6.25 | 1000 | 100 | 158 | 1.5299 | +5.0 % |" in text
+
+
+def test_equal_time_ratio_interpolates_the_paper_ladder(report):
+    data, text, *_ = report
+    et = data["accurate"]["equal_time"]
+    cd = next(r for r in et["rows"] if r["quantity"] == "C_D" and r["re"] == 100)
+    # halfway in log time between 50 s (40 %) and 500 s (20 %): sqrt(0.4 * 0.2)
+    assert cd["paper_error_at_equal_time"] == pytest.approx(math.sqrt(0.08))
+    assert cd["ratio"] == pytest.approx(0.05 / math.sqrt(0.08)) and cd["pass"] is True
+    st = next(r for r in et["rows"] if r["quantity"] == "St")
+    assert st["ratio"] == pytest.approx(0.01 / math.sqrt(0.30 * 0.10))
+    assert et["compared"] == 2 and et["within_target"] == 2
+    assert "At equal wall time the accurate scheme's error is 0.06 to 0.18 times the paper scheme's" in text
+    assert "| 100 | C_D | 6.25 | 158 | 5.0 % | 28.3 % | 0.18 | pass |" in text
+
+
+def test_ablation_change_and_verdicts(report):
+    data, text, *_ = report
+    rows = {r["off"]: r for r in data["accurate"]["ablation"]["rows"]}
+    delta = rows["delta"]
+    assert delta["change_cd"] == pytest.approx(1.10 / 1.05 - 1.0)
+    assert delta["verdict"]["helps"] == ["C_D"] and delta["verdict"]["does not help"] == ["St"]
+    assert delta["verdict"]["no clear difference"] == ["C_L amplitude"]
+    assert "C_D error +5.0 % with it, +10.0 % without (helps)" in text
+    assert "St error +1.0 % with it, +0.0 % without (does not help)" in text
+    walls = rows["walls"]
+    assert walls["status"] == "diverged" and "density off by 40 %" in walls["verdict"]["sentence"]
+    assert rows["shifting"]["status"] == "missing" and "no output yet" in rows["shifting"]["reason"]
+    assert any("ablation: `delta` off" in line for line in text.splitlines() if line.startswith("- Accurate scheme"))
+
+
+def test_confinement_wide_domain_and_schafer_turek(report):
+    data, text, *_ = report
+    acc = data["accurate"]
+    conf = acc["confinement"]
+    assert [r["width_d"] for r in conf["rows"]] == [20.0, 40.0, 80.0]
+    assert conf["change_cd_40d_to_widest"] == pytest.approx(2.09 / 2.10 - 1.0) and conf["target"]["pass"] is True
+    assert "From 40 D to 80 D apart C_D changes by -0.48 %: pass" in text
+    wide20 = next(r for r in acc["unbounded"] if r["re"] == 20)
+    assert wide20["err_cd_range"] == 0.0 and wide20["targets"]["cd"]["pass"] is True
+    assert wide20["wake_length"] == pytest.approx(0.93, abs=0.03) and wide20["targets"]["wake_length"]["pass"] is True
+    st = next(r for r in acc["schafer_turek"] if r["scheme"] == "accurate" and r["d_over_dp"] == 10)
+    assert st["recirculation_length_m"] == pytest.approx(0.0845, abs=0.003)
+    assert st["err_cl"] == pytest.approx(0.03 / 0.0106 - 1.0) and st["in_range_cl"] is False
+    assert any("Accurate scheme, Schafer-Turek 2D-1 D/dp 10 C_L: C_L 0.03 is +183.0 %" in line for line in text.splitlines())
+
+
+def test_pending_cases_render_and_the_report_is_written(report, monkeypatch):
+    data, text, cases, results, out = report
+    assert "| 25 | – | – | – | – | – |" in text
+    assert "`accurate_unbounded_re40`: missing (no output yet" in text
+    monkeypatch.setenv("TAICHI_SPH_REVISION", "test")
+    path = write_report(cases, results, out, quick=False)
+    assert "### 6.5 Ablation" in path.read_text()
+    saved = json.loads((out / "validation.json").read_text())
+    assert saved["accurate"]["equal_time"]["compared"] == 2
+    assert (out / "error_vs_runtime_schemes.png").exists()
+
+
+def test_quick_set_renders(tmp_path):
+    cases = build_cases(quick=True)
+    data = evaluate(cases, {}, tmp_path)
+    text = render_report(data, "test machine", "test", True, [])
+    assert data["accurate"]["ablation"] is None and data["accurate"]["confinement"] is None
+    assert "this set has 2 levels; Richardson extrapolation needs three" in text
