@@ -176,6 +176,7 @@ class AccurateScheme:
         p = ti.static(self.state.p)
         if ti.static(self.has_inflow):
             self.open.reset_outlet_mean()
+        ti.loop_config(serialize=self.deterministic)   # the outlet sums in a fixed order
         for i in range(self.state.count[None]):
             zero = ti.math.vec2(0.0, 0.0)
             if p.kind[i] == FLUID:

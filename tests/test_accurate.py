@@ -1,0 +1,182 @@
+"""The accurate scheme (scheme=accurate) at toy size: its keys, the terms it compiles, conservation
+of its pair sums, dummy walls holding a fluid at rest, Poiseuille convergence, the outlet, general
+bodies and an exact resume."""
+import numpy as np
+import pytest
+
+from conftest import small_scene
+from taichi_sph.geometry import build_layout, inside_body
+from taichi_sph.scene import SceneError, load_scene
+from taichi_sph.state import BODY, FLUID, INFLOW, WALL
+from taichi_sph_apps.analytic import observed_order, poiseuille_error
+
+SCENES = "assets/scenes"
+ACC = {"scheme": "accurate"}
+
+
+def _sim(scene, **kw):
+    from taichi_sph.simulation import Simulation
+    return Simulation(scene, **kw)
+
+
+def _evaluate(sim, dt=0.0):
+    """One rate evaluation of the accurate scheme without moving the particles."""
+    s = sim.scheme
+    sim.grid.sort(sim.state)
+    s.compute_density_rate()
+    s.update_density(dt)
+    if s.has_boundary and s.dummy:
+        s.extrapolate_walls()
+    s.compute_acceleration()
+
+
+def test_scheme_keys_are_checked_against_the_scheme():
+    assert load_scene(None, ACC).time_step == pytest.approx(0.25 * 0.03 / 10.0)
+    with pytest.raises(SceneError, match="accurate.delta: only used by scheme=accurate"):
+        load_scene(None, {"accurate.delta": "0.2"})
+    with pytest.raises(SceneError, match="sph.shepard_every: only used by scheme=paper"):
+        load_scene(None, {**ACC, "sph.shepard_every": "20"})
+    with pytest.raises(SceneError, match="boundary.beta"):
+        load_scene(None, {**ACC, "boundary.beta": "2"})
+    with pytest.raises(SceneError, match="accurate.walls"):
+        load_scene(None, {**ACC, "accurate.walls": "ghost"})
+    load_scene(f"{SCENES}/paper_cylinder.toml", ACC)   # a file listing every key at its default is fine
+    st = load_scene(f"{SCENES}/schafer_turek_2d1.toml")
+    assert st.scheme == "accurate" and st.reynolds == pytest.approx(20.0)
+
+
+def test_a_scene_compiles_only_what_it_needs():
+    tg = _sim(load_scene(f"{SCENES}/taylor_green.toml", {**ACC, "dp": "0.05"}))
+    terms = tg.active_terms()
+    assert "dummy_walls" not in terms and "body_force_reduction" not in terms and "inflow_buffer" not in terms
+    assert tg.scheme.open is None and not hasattr(tg.scheme, "ghost_v") and not hasattr(tg.scheme, "force_sum")
+    off = _sim(small_scene(**ACC, **{"accurate.shifting": 0, "accurate.delta": 0, "accurate.outlet": "pressure"}))
+    terms = off.active_terms()
+    assert "particle_shifting" not in terms and "density_diffusion" not in terms and not hasattr(off.scheme, "grad_c")
+    assert "outflow_buffer(pressure)" in terms and "dummy_walls" in terms and "body_force_reduction" in terms
+
+
+def _jittered_box(sim, rng, velocity_scale):
+    layout = sim.layout
+    x = layout.x + rng.uniform(-0.2, 0.2, layout.x.shape) * sim.scene.dp
+    v = rng.normal(0.0, velocity_scale, layout.x.shape)
+    rho = sim.scene.fluid.rho0 * (1.0 + rng.uniform(-0.01, 0.01, len(x)))
+    sim.state.load(x % 1.0, v, rho, layout.kind)
+
+
+def test_pair_sums_conserve_momentum_and_the_diffusion_conserves_mass():
+    sim = _sim(load_scene(f"{SCENES}/taylor_green.toml", {**ACC, "dp": "0.05"}))
+    rng = np.random.default_rng(3)
+    _jittered_box(sim, rng, 0.1)
+    _evaluate(sim)
+    n = sim.particle_count
+    acc = sim.state.acc.to_numpy()[:n].astype(float)
+    assert np.abs(acc.sum(axis=0)).max() < 1e-4 * np.abs(acc).sum()   # equal masses: sum m a = 0
+    # at rest the continuity rate is the density diffusion alone: sum_i V_i D_i = 0, and it smooths
+    _jittered_box(sim, rng, 0.0)
+    _evaluate(sim)
+    rho = sim.state.p.rho.to_numpy()[:n].astype(float)
+    drho = sim.state.drho.to_numpy()[:n].astype(float)
+    assert abs(np.sum(drho / rho)) < 1e-4 * np.sum(np.abs(drho) / rho)
+    assert drho[np.argmax(rho)] < 0 < drho[np.argmin(rho)]
+
+
+def test_dummy_walls_hold_a_fluid_at_rest_under_gravity(tmp_path):
+    """Periodic channel, gravity -y, no flow: after the start-up damping no spurious velocity, no
+    fluid through the walls, and the hydrostatic pressure gradient rho0 g (Adami et al. 2012,
+    the (g - a_w) term of the wall pressure)."""
+    g = 1.0
+    scene = load_scene(f"{SCENES}/poiseuille.toml", {**ACC, "dp": "0.05", "sph.body_force_x": "0",
+                                                      "sph.body_force_y": str(-g), "start.damping_steps": "300",
+                                                      "t_end": "1.2"})
+    sim = _sim(scene)
+    sim.run_steps(int(round(scene.t_end / sim.dt)))
+    snap = sim.snapshot()
+    fluid = snap["kind"] == FLUID
+    y, speed = snap["x"][fluid, 1], np.hypot(*snap["v"][fluid].T)
+    assert speed.max() < 2e-3                      # m/s, against a free-fall speed of ~1 m/s over 1 s
+    assert y.min() > 0.0 and y.max() < scene.domain.width
+    from taichi_sph.equation_of_state import tait_pressure_np
+    p = tait_pressure_np(snap["rho"][fluid], scene.fluid.rho0, scene.c0, scene.fluid.gamma)
+    slope = np.polyfit(y, p, 1)[0]
+    # measured: -961 Pa/m here, -1013 at dp = 0.025 (the densities come from the continuity
+    # equation, so the pressure balances gravity only to the discretisation error)
+    assert slope == pytest.approx(-scene.fluid.rho0 * g, rel=0.05)
+
+
+def test_poiseuille_with_no_slip_dummy_walls_converges_at_second_order(tmp_path):
+    from taichi_sph_apps.headless import run_headless
+    errors, spacings = [], []
+    for dp in (0.1, 0.05):
+        scene = load_scene(f"{SCENES}/poiseuille.toml", {**ACC, "dp": str(dp), "domain.length": "1.2", "t_end": "0.8"})
+        out = tmp_path / f"dp{dp}"
+        assert run_headless(scene, out, "cpu")["status"] == "ok"
+        with np.load(out / "final_state.npz") as data:
+            errors.append(poiseuille_error({k: data[k] for k in data.files}, scene)["l2_error"])
+        spacings.append(dp)
+    order = observed_order(spacings, errors)
+    assert errors[1] < 0.02 and order is not None and order > 1.5, (errors, order)
+
+
+def _outlet_profile(outlet, pulse, t=0.25):
+    """Mean density in 0.25 m bins along a free-slip channel with uniform flow U at the start, at t."""
+    scene = load_scene(None, {**ACC, "dp": "0.05", "body.shape": "none", "domain.width": "1.0",
+                              "domain.side_walls": "free_slip", "accurate.outlet": outlet,
+                              "start.damping_steps": "0", "start.ramp_steps": "0", "t_end": "1"})
+    sim = _sim(scene)
+    lay = sim.layout
+    moving = (lay.kind == FLUID) | (lay.kind == INFLOW)
+    v = np.where(moving[:, None], [scene.u_ref, 0.0], 0.0)
+    rho = lay.rho * (1.0 + pulse * np.exp(-((lay.x[:, 0] - 3.5) / 0.2) ** 2) * (lay.kind == FLUID))
+    sim.state.load(lay.x, v, rho, lay.kind)
+    sim.run_steps(int(round(t / sim.dt)))
+    snap = sim.snapshot()
+    fluid = snap["kind"] == FLUID
+    bins = np.digitize(snap["x"][fluid, 0], np.arange(0.0, 5.01, 0.25))
+    return np.array([snap["rho"][fluid][bins == k].mean() for k in range(1, 21)])
+
+
+def test_the_non_reflecting_outlet_lets_a_pressure_pulse_go():
+    """A density pulse (+5 kg/m^3) at x = 3.5 m splits in two; the downstream half meets the outlet
+    at t = 0.14 s. At t = 0.25 s the bins from 2.5 to 4.75 m hold only what the outlet sent back
+    (the upstream half is near x = 1.25 m). The start-up waves of the inlet and outlet are taken
+    out by subtracting the same run without the pulse (linear acoustics). Measured: an rms echo of
+    0.50 kg/m^3 (the pulse returns inverted, -1.1 at its peak) against 0.015."""
+    echo = {}
+    for outlet in ("pressure", "non_reflecting"):
+        difference = _outlet_profile(outlet, 0.005) - _outlet_profile(outlet, 0.0)
+        echo[outlet] = float(np.sqrt(np.mean(difference[10:19] ** 2)))
+    assert echo["pressure"] > 0.3, echo            # kg/m^3: the fixed-pressure outlet sends the pulse back
+    assert echo["non_reflecting"] < 0.1 * echo["pressure"], echo
+
+
+@pytest.mark.parametrize("scheme", ["paper", "accurate"])
+def test_a_rotated_square_body_is_built_and_runs(scheme):
+    scene = small_scene(scheme=scheme, **{"body.shape": "square", "body.angle": 30, "t_end": 0.2})
+    lay = build_layout(scene)
+    body = lay.x[lay.kind == BODY]
+    assert len(body) > 8 and inside_body(scene, body, clearance=1e-9).all()
+    assert not inside_body(scene, lay.x[lay.kind == FLUID]).any()
+    if scheme == "accurate":   # dummy layers fill the square to the kernel support
+        assert len(lay.x[lay.kind == WALL]) > 0 and len(body) > 3 * 4 * 3
+    sim = _sim(scene)
+    sim.run_steps(30)
+    fx = sim.force_history()["fx"]
+    assert len(fx) == 30 and np.all(np.isfinite(fx))
+
+
+def test_checkpoint_resume_is_exact_for_the_accurate_scheme(tmp_path):
+    from taichi_sph_apps.checkpoint import read_checkpoint, write_checkpoint
+    scene = small_scene(t_end=1.0, **ACC, **{"start.ramp_steps": 800})
+    straight = _sim(scene, deterministic=True)
+    straight.run_steps(80)
+    first = _sim(scene, deterministic=True)
+    first.run_steps(40)
+    write_checkpoint(tmp_path, first)
+    _, state = read_checkpoint(tmp_path)
+    resumed = _sim(scene, deterministic=True)
+    resumed.load_state_dict(state)
+    resumed.run_steps(40)
+    a, b = straight.state.records(), resumed.state.records()
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
