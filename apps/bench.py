@@ -72,12 +72,12 @@ def _rss_bytes() -> int | None:
 
 
 # ---- the cases ---------------------------------------------------------------------------------
-def paper_scene():
+def paper_scene(scheme: str = "paper"):
     from taichi_sph.scene import load_scene
-    return load_scene(None, dict(PAPER_START))
+    return load_scene(None, {**PAPER_START, "scheme": scheme})
 
 
-def sweep_scene(n_target: int):
+def sweep_scene(n_target: int, scheme: str = "paper"):
     """The paper's channel and cylinder with dp = L / nx, nx chosen so the count is close to N."""
     from taichi_sph.geometry import build_layout
     from taichi_sph.scene import load_scene
@@ -86,7 +86,7 @@ def sweep_scene(n_target: int):
     length = 5.0   # the default domain (the scene keys are not overridden, only dp)
 
     def make(nx):
-        return load_scene(None, {"dp": repr(length / nx), **SWEEP_START})
+        return load_scene(None, {"dp": repr(length / nx), **SWEEP_START, "scheme": scheme})
 
     nx = max(80, int(round(math.sqrt(2.0 * n_target))))
     for _ in range(4):   # count ~ nx^2: a few secant-free corrections converge to within ~1 %
@@ -217,6 +217,7 @@ def time_case(name: str, scene, warmup: int, steps: int, optimised: bool = True,
         "dp_m": scene.dp,
         "dt_s": sim.dt,
         "optimised": optimised,
+        "scheme": scene.scheme,
         "warmup_steps": warmup,
         "steps": steps,
         "setup_s": round(setup_s, 3),
@@ -283,7 +284,7 @@ def plot_scaling(report: dict, path: Path) -> None:
 
 
 def run_bench(arch: str, particles: list[int] | None, steps: int | None, warmup: int | None,
-              optimised: bool = True, stream=None, paper: bool | None = None) -> dict:
+              optimised: bool = True, stream=None, paper: bool | None = None, scheme: str = "paper") -> dict:
     """The whole benchmark; returns the report (see :func:`format_report`)."""
     import taichi as ti
     from taichi_sph.runtime import taichi_status
@@ -292,12 +293,12 @@ def run_bench(arch: str, particles: list[int] | None, steps: int | None, warmup:
     if paper is None:
         paper = not particles
     if paper:
-        cases.append(time_case("paper_cylinder", paper_scene(), PAPER_WARMUP if warmup is None else warmup,
+        cases.append(time_case("paper_cylinder", paper_scene(scheme), PAPER_WARMUP if warmup is None else warmup,
                                PAPER_STEPS if steps is None else steps, optimised, stream))
     for n in sorted(particles or []):
-        scene = sweep_scene(n)
+        scene = sweep_scene(n, scheme)
         # about 2e7 particle-steps, in whole Shepard periods (one filter per 40 steps is part of the cost)
-        period = max(1, scene.sph.shepard_every)
+        period = max(1, scene.sph.shepard_every) if scheme == "paper" else 1
         s = steps if steps is not None else int(min(200, max(period, period * math.ceil(2e7 / n / period))))
         cases.append(time_case(f"channel_{n}", scene, SWEEP_WARMUP if warmup is None else warmup, s, optimised, stream))
     sweep = [c for c in cases if c["case"].startswith("channel")]
@@ -309,6 +310,7 @@ def run_bench(arch: str, particles: list[int] | None, steps: int | None, warmup:
         "taichi": ".".join(str(v) for v in ti.__version__),
         "precision": "f32 particle state and pair sums, f64 body-force sums",
         "optimised": optimised,
+        "scheme": scheme,
         "kernel_profiler": bool(taichi_status().get("kernel_profiler")),
         "machine": {**machine_info(), "gpu": gpu_name(arch), "load_average_start": load_start,
                     "load_average_end": load_average()},

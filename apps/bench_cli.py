@@ -25,6 +25,8 @@ def add_bench_parser(sub) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the report as JSON")
     p.add_argument("--plot", type=Path, default=None, metavar="FILE",
                    help="time-per-step plot (PNG; default: beside --json when the sweep has two or more sizes)")
+    p.add_argument("--scheme", default="paper", choices=("paper", "accurate"),
+                   help="numerical scheme to time (the accurate scheme walks the neighbours twice per step)")
     p.add_argument("--reference", action="store_true",
                    help="time the plain (unfused) kernel sequence instead of the optimised path")
 
@@ -54,7 +56,7 @@ def main_bench(args) -> int:
     print(f"taichi-sph bench: arch = {arch}", file=sys.stderr, flush=True)
     try:
         report = run_bench(arch, args.particles, args.steps, args.warmup, optimised=not args.reference,
-                           stream=sys.stderr, paper=True if args.paper else None)
+                           stream=sys.stderr, paper=True if args.paper else None, scheme=args.scheme)
     except (BenchError, ValueError) as exc:
         return fail(str(exc))
     print(format_report(report))

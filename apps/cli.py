@@ -45,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--deterministic", action="store_true",
                      help="fixed neighbour and spawn order: identical results from run to run (slower)")
     sub.add_parser("keys", help="list every scene key with its default")
+    sub.add_parser("schemes", help="list the numerical schemes (choose one with --set scheme=NAME)")
     from .media_cli import add_render_parser, add_view_parser
     add_render_parser(sub)
     add_view_parser(sub)
@@ -72,6 +73,11 @@ def main(argv: list[str] | None = None) -> int:
         from .media_cli import main_render, main_view
         return main_render(args) if args.command == "render" else main_view(args)
     try:
+        if args.command == "schemes":
+            from taichi_sph.simulation import SCHEMES, SCHEME_SUMMARIES
+            for name in SCHEMES:
+                print(f"{name:10s} {SCHEME_SUMMARIES[name]}")
+            return 0
         if args.command == "keys":
             from taichi_sph.scene import Scene, known_keys
             defaults = Scene()

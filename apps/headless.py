@@ -62,7 +62,7 @@ class StabilityMonitor:
         """Which configured time-step limits dt exceeds (runs with force_dt), for the reason."""
         scene, dt = self.sim.scene, self.sim.dt
         over = [f"{dt / limit:.2g}x the {name} limit {limit:.3g} s" for name, limit in
-                (("CFL h/(2 c0)", scene.dt_cfl), ("viscous 0.125 h^2/nu", scene.dt_viscous),
+                (("CFL", scene.dt_cfl), ("viscous 0.125 h^2/nu", scene.dt_viscous),
                  ("boundary viscous h^2/(16 beta nu)", scene.dt_boundary_viscous))
                 if limit is not None and dt > limit * 1.0000001]
         return f"; dt {dt:.3g} s is {', '.join(over)}" if over else ""

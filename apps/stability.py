@@ -58,6 +58,7 @@ def build_stability_cases(quick: bool = False) -> list[Case]:
         if "start.ramp_steps" not in ov:   # the same physical start whatever dt the case has
             merged = _with_start(None, merged, 1.5, 8.0)
         cases.append(Case(f"cyl_{name}", "stability", None, merged, {"what": what, "scene": "cylinder"}))
+    cases += _accurate_variants(base, quick)
     tg = str(SCENES / "taylor_green.toml")
     tg_base = {"dp": 0.05, "t_end": 0.5 if quick else 1.0, "output.progress_every_s": 0.0}
     tg_dt = load_scene(tg, {k: str(v) for k, v in tg_base.items()}).time_step
@@ -70,6 +71,34 @@ def build_stability_cases(quick: bool = False) -> list[Case]:
             ("poiseuille_baseline", "Poiseuille, W/dp = 20", pois, pois_base),
             ("poiseuille_sound_speed_40U", "Poiseuille, c0 = 40 U", pois, {**pois_base, "fluid.sound_speed_factor": 40.0})):
         cases.append(Case(name, "stability", scene, ov, {"what": what, "scene": Path(scene).stem}))
+    return cases
+
+
+def _accurate_variants(base: dict, quick: bool) -> list[Case]:
+    """The same extremes for scheme=accurate (its own stable dt 0.25 h/c0), and its ingredients off."""
+    acc = {**base, "scheme": "accurate"}
+    dt0 = load_scene(None, {k: str(v) for k, v in acc.items()}).time_step
+    variants = [
+        ("baseline", "accurate scheme at D/dp = 5", {}),
+        ("sound_speed_40U", "accurate, c0 = 40 U", {"fluid.sound_speed_factor": 40.0}),
+        ("re_1", "accurate, Re = 1", {"re": 1.0}),
+        ("re_1000", "accurate, Re = 1000", {"re": 1000.0}),
+        ("impulsive", "accurate, impulsive start", {"start.damping_steps": 0, "start.ramp_steps": 0}),
+        ("gamma_1", "accurate, gamma = 1", {"fluid.gamma": 1.0}),
+        ("no_delta", "accurate without density diffusion", {"accurate.delta": 0.0}),
+        ("no_shifting", "accurate without particle shifting", {"accurate.shifting": 0.0}),
+    ]
+    if not quick:
+        variants.append(("sound_speed_20U", "accurate, c0 = 20 U", {"fluid.sound_speed_factor": 20.0}))
+        for k in (2.0, 4.0):
+            variants.append((f"dt_x{k:g}", f"accurate, dt = {k:g} x its stable step (forced)",
+                             {"dt": k * dt0, "force_dt": "true"}))
+    cases = []
+    for name, what, ov in variants:
+        merged = {**acc, **ov}
+        if "start.ramp_steps" not in ov:
+            merged = _with_start(None, merged, 1.5, 8.0)
+        cases.append(Case(f"acc_{name}", "stability", None, merged, {"what": what, "scene": "cylinder"}))
     return cases
 
 

@@ -17,6 +17,12 @@ from .scene import Scene
 from .state import BODY, FLUID, INFLOW, OUTFLOW, WALL, ParticleState
 
 SCHEMES = {"paper": PaperScheme, "accurate": AccurateScheme}
+SCHEME_SUMMARIES = {
+    "paper": "the paper's method as published (Kia et al. 2012): artificial viscosity on approaching pairs, "
+             "Monaghan-Kajtar boundary forces, XSPH, Shepard filter, Verlet",
+    "accurate": "recommended: Morris laminar viscosity, Adami dummy-particle walls and body, delta-SPH density "
+                "diffusion, Lind particle shifting, non-reflecting outlet, symplectic Euler ([accurate] keys)",
+}
 HISTORY_CHUNK = 1024
 
 

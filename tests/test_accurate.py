@@ -45,6 +45,13 @@ def test_scheme_keys_are_checked_against_the_scheme():
     assert st.scheme == "accurate" and st.reynolds == pytest.approx(20.0)
 
 
+def test_the_cli_lists_the_schemes(capsys):
+    from taichi_sph_apps.cli import main
+    assert main(["schemes"]) == 0
+    names = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert names == ["paper", "accurate"]
+
+
 def test_a_scene_compiles_only_what_it_needs():
     tg = _sim(load_scene(f"{SCENES}/taylor_green.toml", {**ACC, "dp": "0.05"}))
     terms = tg.active_terms()

@@ -32,6 +32,15 @@ def test_bench_writes_the_report_at_toy_size(tmp_path, capsys):
     assert "M p-steps/s" in capsys.readouterr().out
 
 
+def test_bench_times_the_accurate_scheme(tmp_path):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--arch", "cpu", "--scheme", "accurate", "--particles", "4000", "--steps", "3",
+                 "--warmup", "2", "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["scheme"] == "accurate" and report["cases"][0]["scheme"] == "accurate"
+    assert report["cases"][0]["health"]["ok"]
+
+
 @pytest.mark.parametrize("argv, word", [(["--particles", "10"], "--particles"), (["--steps", "0"], "--steps"),
                                         (["--arch", "metal"], "--arch"), (["--particles", "many"], "--particles")])
 def test_bench_bad_input_exits_2_in_one_line(argv, word, capsys):

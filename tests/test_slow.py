@@ -26,5 +26,5 @@ def test_stability_quick_regenerates_the_matrix(tmp_path):
     subprocess.run([sys.executable, "-m", "taichi_sph_apps.cli", "stability", "--quick", "--out", str(out)],
                    capture_output=True, text=True, timeout=3600)
     rows = {r["case"]: r for r in json.loads((out / "stability.json").read_text())["cases"]}
-    assert rows["cyl_baseline"]["status"] == "ok"
+    assert rows["cyl_baseline"]["status"] == "ok" and rows["acc_baseline"]["status"] == "ok"
     assert rows["cyl_dt_x4"]["status"] == "diverged" and "limit" in rows["cyl_dt_x4"]["reason"]
