@@ -299,12 +299,15 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
     forces = summarise_forces(c, scene.output.average_window, scene.l_ref, scene.u_ref)
     counts = sim.counts()
     done = sim.particle_steps if particle_steps is None else particle_steps
+    from .references import compare_with_reference
+    compared = compare_with_reference(scene, forces) if status == "ok" else None
     return {
         "status": status,
         "reason": reason,
         **forces,
         "reference": {"velocity_m_s": scene.u_ref, "length_m": scene.l_ref, "density_kg_m3": scene.fluid.rho0,
                       "definition": "C = F / (0.5 rho0 U^2 D), U = mean inflow speed, D = body diameter"},
+        "compared_with": compared,
         "steps": sim.step_count,
         "dt_s": sim.dt,
         "particles": sim.particle_count,
@@ -363,6 +366,15 @@ def format_report(summary: dict) -> str:
         f"wall time   {summary['wall_time_s']:.1f} s on {summary['arch']}, "
         f"{num(summary['particle_steps_per_second'], '{:.3g}')} particle-steps/s",
     ]
+    ref = summary.get("compared_with")
+    if ref:
+        names = {"cd": "C_D", "st": "St", "cl_amplitude": "C_L amplitude", "cl_mean": "mean C_L"}
+        parts = []
+        for key, (low, high) in ref["values"].items():
+            shown = f"{low:.4g}" if low == high else f"{low:.4g}-{high:.4g}"
+            err = ref["errors"].get(key)
+            parts.append(f"{names.get(key, key)} {shown} (error {'n/a' if err is None else f'{100 * err:+.1f} %'})")
+        lines.append(f"reference   {ref['name']}: " + ", ".join(parts))
     stab = summary.get("stability")
     if stab:
         w = stab["warnings"]

@@ -46,3 +46,65 @@ SCHAFER_TUREK_2D1 = {"cd": (5.5795, 5.57, 5.59), "cl": (0.0106, 0.0104, 0.0110),
                      "recirculation_length_m": (0.0845, 0.0842, 0.0852)}
 SCHAFER_TUREK_SOURCE = ("Schafer & Turek (1996), Notes Numer. Fluid Mech. 52:547, benchmark 2D-1 "
                         "(Re 20, steady; C_D, C_L with the mean inflow speed)")
+
+
+# ---- the reference a single run is judged against ------------------------------------------------
+def _close(a: float, b: float, tol: float = 1e-6) -> bool:
+    return abs(a - b) <= tol * max(1.0, abs(b))
+
+
+def _range_error(value: float, low: float, high: float) -> float:
+    """Relative error to the nearer end of a reference range (0 inside it)."""
+    if value < low:
+        return value / low - 1.0
+    if value > high:
+        return value / high - 1.0
+    return 0.0
+
+
+def reference_for(scene) -> dict | None:
+    """The published or externally computed reference that matches this scene's configuration
+    (geometry, confinement, inflow and Re), or None: the paper's channel with free-slip walls
+    (OpenFOAM), Schafer-Turek 2D-1, or a circle between free-slip walls at least 40 D apart
+    (the unbounded cylinder). Each entry: name, source, and per quantity a (low, high) range."""
+    d, b, re = scene.domain, scene.body, round(scene.reynolds, 6)
+    if b.shape != "circle" or not scene.has_inflow:
+        return None
+    if (d.side_walls == "free_slip" and scene.inflow.profile == "uniform" and _close(d.length, 5.0)
+            and _close(d.width, 2.5) and _close(b.diameter, 0.25) and _close(b.center_x, 2.2)
+            and _close(b.center_y, 1.25) and any(_close(re, k) for k in CHANNEL_FREESLIP)):
+        ref = CHANNEL_FREESLIP[int(round(re))]
+        values = {k: (ref[k], ref[k]) for k in ("cd", "st", "cl_amplitude") if k in ref}
+        return {"name": f"paper's channel with free-slip walls (10 D apart), Re {re:g}",
+                "source": CHANNEL_FREESLIP_SOURCE, "values": values}
+    if (d.side_walls == "no_slip" and scene.inflow.profile == "parabolic" and _close(d.length, 2.2)
+            and _close(d.width, 0.41) and _close(b.diameter, 0.1) and _close(b.center_x, 0.2)
+            and _close(b.center_y, 0.2) and _close(re, 20.0)):
+        st = SCHAFER_TUREK_2D1
+        return {"name": "Schafer-Turek benchmark 2D-1", "source": SCHAFER_TUREK_SOURCE,
+                "values": {"cd": st["cd"][1:], "cl_mean": st["cl"][1:]}}
+    if d.side_walls == "free_slip" and scene.inflow.profile == "uniform" and d.width >= 40.0 * b.diameter:
+        values = {}
+        key = next((k for k in UNBOUNDED_CD_RANGE if _close(re, k)), None)
+        if key is not None:
+            values["cd"] = UNBOUNDED_CD_RANGE[key]
+        if 50.0 <= re <= 180.0:
+            values["st"] = (williamson_st(re), williamson_st(re))
+        if _close(re, 100.0):
+            values["cl_amplitude"] = UNBOUNDED_CL_AMPLITUDE_RE100
+        if values:
+            return {"name": f"unbounded cylinder, Re {re:g} (side walls {d.width / b.diameter:g} D apart, free-slip)",
+                    "source": UNBOUNDED_SOURCE, "values": values}
+    return None
+
+
+def compare_with_reference(scene, summary: dict) -> dict | None:
+    """The matching reference with the run's error against it, per quantity (None: not comparable)."""
+    ref = reference_for(scene)
+    if ref is None:
+        return None
+    errors = {}
+    for key, (low, high) in ref["values"].items():
+        value = summary.get(key)
+        errors[key] = None if value is None or low == 0 else _range_error(value, low, high)
+    return {**ref, "errors": errors}

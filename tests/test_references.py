@@ -1,0 +1,24 @@
+"""A run is compared with the reference that matches its configuration, and only then."""
+import pytest
+
+from taichi_sph.scene import load_scene
+from taichi_sph_apps.references import compare_with_reference, reference_for
+
+
+def test_the_free_slip_paper_channel_is_judged_against_the_openfoam_channel():
+    scene = load_scene(None, {"re": "40", "domain.side_walls": "free_slip"})
+    ref = compare_with_reference(scene, {"cd": 1.75 * 1.02, "st": None})
+    assert "free-slip" in ref["name"] and ref["errors"]["cd"] == pytest.approx(0.02)
+    assert reference_for(load_scene(None, {"re": "40"})) is None            # no-slip walls: nothing published
+    assert reference_for(load_scene(None, {"re": "50", "domain.side_walls": "free_slip"})) is None
+
+
+def test_schafer_turek_and_the_wide_domain_are_recognised():
+    st = reference_for(load_scene("assets/scenes/schafer_turek_2d1.toml"))
+    assert st["name"].startswith("Schafer-Turek") and st["values"]["cd"] == (5.57, 5.59)
+    wide = load_scene("assets/scenes/unbounded_cylinder.toml", {"re": "100"})
+    ref = compare_with_reference(wide, {"cd": 1.40, "st": 0.164, "cl_amplitude": 0.33})
+    assert ref["errors"]["cd"] == pytest.approx(1.40 / 1.36 - 1) and abs(ref["errors"]["st"]) < 0.01
+    assert ref["errors"]["cl_amplitude"] == 0.0
+    assert reference_for(load_scene("assets/scenes/unbounded_cylinder.toml", {"domain.width": "5.0",
+                                                                           "body.center_y": "2.5"})) is None
