@@ -70,9 +70,11 @@ def body_outline(scene: Scene, inset: float, spacing: float, min_points: int = 1
     inset reaches the centre."""
     b = scene.body
     half = 0.5 * b.diameter - inset
-    if half <= 1e-9 * b.diameter:
+    if half <= -0.5 * spacing:
         return np.zeros((0, 2))
-    if b.shape == "circle":
+    if half < 0.5 * spacing:   # the innermost layer of a small body: one particle at the centre
+        local = np.zeros((1, 2))
+    elif b.shape == "circle":
         n = max(min_points, int(round(2.0 * math.pi * half / spacing)))
         theta = 2.0 * math.pi * (np.arange(n) + 0.5) / n
         local = np.stack([half * np.cos(theta), half * np.sin(theta)], axis=1)
@@ -81,8 +83,6 @@ def body_outline(scene: Scene, inset: float, spacing: float, min_points: int = 1
         s = -half + 2.0 * half * (np.arange(n) + 0.5) / n
         local = np.concatenate([np.stack([s, np.full(n, -half)], 1), np.stack([np.full(n, half), s], 1),
                                 np.stack([-s, np.full(n, half)], 1), np.stack([np.full(n, -half), -s], 1)])
-        if half < 0.5 * spacing:   # the innermost layer of a small square: one particle
-            local = np.zeros((1, 2))
     a = math.radians(b.angle)
     rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
     return local @ rot.T + np.array([b.center_x, b.center_y])

@@ -164,8 +164,8 @@ def test_a_rotated_square_body_is_built_and_runs(scheme):
     body = lay.x[lay.kind == BODY]
     assert len(body) > 8 and inside_body(scene, body, clearance=1e-9).all()
     assert not inside_body(scene, lay.x[lay.kind == FLUID]).any()
-    if scheme == "accurate":   # dummy layers fill the square to the kernel support
-        assert len(lay.x[lay.kind == WALL]) > 0 and len(body) > 3 * 4 * 3
+    if scheme == "accurate":   # D = 5 dp: layers of 4 x 4 and 4 x 2 dummies and one at the centre
+        assert len(lay.x[lay.kind == WALL]) > 0 and len(body) == 16 + 8 + 1
     sim = _sim(scene)
     sim.run_steps(30)
     fx = sim.force_history()["fx"]
