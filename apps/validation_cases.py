@@ -85,13 +85,8 @@ def build_cases(quick: bool = False) -> list[Case]:
             ov = _with_start(None, {"re": re, "dp": dp, "domain.side_walls": "free_slip"}, DAMPING_S,
                              QUICK_RAMP_S if quick else RAMP_S)
             ov.update(_cylinder_timing(re, quick))
+            # Re 20 at D/dp = 25: the boundary-viscous cap halves dt (about 50 min on 2 idle cores)
             meta = {"re": re, "dp": dp, "d_over_dp": 0.25 / dp}
-            scene = load_scene(None, {k: str(v) for k, v in ov.items()})
-            dt = scene.time_step
-            if not quick and dt < scene.dt_cfl * 0.75:
-                # Re 20 at D/dp = 25: the boundary-viscous cap halves dt, a ~2 h case on 2 cores
-                meta["skip"] = (f"not run: the stable dt {dt:.3g} s is below the CFL step (boundary-viscous "
-                                f"limit), which makes this a ~2 h case on a 2-core CPU; run it with a GPU")
             cases.append(Case(f"ladder_re{re}_D{0.25 / dp:g}", "ladder", None, ov, meta))
     # 3. the wide domain, for the unbounded references
     wide = str(SCENES / "unbounded_cylinder.toml")
