@@ -44,38 +44,26 @@ the pressure term and the viscous term, summed (f64) in the rate loop.
 import taichi as ti
 
 from .accurate_terms import density_diffusion_ij, morris_viscosity_ij, shifting_gradient_ij
-from .equation_of_state import tait_density, tait_pressure, tait_sound_speed
-from .open_boundaries import OpenBoundaries
+from .equation_of_state import tait_density, tait_sound_speed
+from .scheme_base import SchemeBase
 from .smoothing import boundary_phi, wendland_c2, wendland_c2_dwdr_over_r, wendland_c2_np
-from .state import BODY, FLUID, INFLOW, OUTFLOW, WALL, is_boundary, is_fluid_like
+from .state import BODY, FLUID, is_boundary, is_fluid_like
 from .terms import artificial_viscosity_ij, boundary_repulsion_ib, continuity_ij, pressure_ij
 
 SHIFT_CAP = 0.1   # largest shift per step, in h (a safety bound of ours, not from the sources)
 
 
 @ti.data_oriented
-class AccurateScheme:
-    """Rates and kick-drift-kick update of the accurate scheme for one scene."""
+class AccurateScheme(SchemeBase):
+    """Rates and symplectic-Euler update of the accurate scheme for one scene."""
 
     def __init__(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool = False,
                  fused: bool = True):
-        self.state, self.grid = state, grid
-        self.deterministic = bool(deterministic)
-        a, f, b = scene.accurate, scene.fluid, scene.boundary
-        self.h = float(scene.h)
-        self.inv_h = 1.0 / self.h
-        self.inv_h2 = 1.0 / self.h**2
-        self.inv_h4 = 1.0 / self.h**4
+        a = scene.accurate
+        self._setup(scene, state, grid, has_walls, has_body, deterministic, outlet=a.outlet)
         self.eta2 = float(0.01 * self.h**2)
-        self.mass = float(scene.particle_mass)
-        self.rho0 = float(f.rho0)
-        self.gamma = float(f.gamma)
-        self.c0 = float(scene.c0)
-        self.b_tait = float(scene.c0**2 * f.rho0 / f.gamma)
-        self.p_background = float(scene.background_pressure)
         self.nu = float(scene.viscosity)
         self.morris = a.viscosity == "morris"
-        self.alpha = float(scene.alpha)                       # for viscosity = "artificial"
         self.dummy = a.walls == "dummy"
         self.delta_h_c0 = float(a.delta * scene.h * scene.c0)
         self.has_delta = a.delta > 0.0
@@ -83,29 +71,11 @@ class AccurateScheme:
         self.has_shifting = a.shifting > 0.0
         self.shift_cap = float(SHIFT_CAP * scene.h)
         self.inv_w_dp = float(1.0 / wendland_c2_np(1.0 / scene.sph.h_factor, scene.h))
-        self.body_force = ti.math.vec2(scene.sph.body_force_x, scene.sph.body_force_y)
-        self.has_boundary = has_walls or has_body
-        self.has_body = has_body
-        self.wall_no_slip = has_walls and scene.domain.side_walls == "no_slip"
-        # Monaghan-Kajtar walls (accurate.walls = "monaghan_kajtar")
-        self.mass_b = float(b.mass_ratio * self.mass)
-        self.k_over_beta = float(scene.boundary_K / b.beta)
-        self.mass_factor = float(2.0 * self.mass_b / (self.mass + self.mass_b))
-        self.tiny_r2 = float(1e-8 * self.h**2)
-        self.has_inflow = scene.has_inflow
-        self.outlet = a.outlet
-        self.open = OpenBoundaries(scene, state, outlet=a.outlet) if self.has_inflow else None
         cap = state.capacity
         if self.has_boundary and self.dummy:
             self.ghost_v = ti.Vector.field(2, ti.f32, shape=cap)   # Adami ghost velocity of dummies
         if self.has_shifting:
             self.grad_c = ti.Vector.field(2, ti.f32, shape=cap)    # concentration gradient of shifting
-        if self.has_inflow:
-            self.open_w = ti.field(ti.f32, shape=cap)
-            self.open_v = ti.Vector.field(2, ti.f32, shape=cap)
-            self.open_rho = ti.field(ti.f32, shape=cap)
-        if self.has_body:
-            self.force_sum = ti.Vector.field(4, ti.f64, shape=())
 
     def active_terms(self) -> list[str]:
         terms = ["continuity", "tait_eos", "pressure",
@@ -114,27 +84,8 @@ class AccurateScheme:
             terms.append("density_diffusion")
         if self.has_shifting:
             terms.append("particle_shifting")
-        if self.has_boundary:
-            terms.append("dummy_walls" if self.dummy else "boundary_repulsion")
-            if self.has_body or self.wall_no_slip:
-                terms.append("boundary_viscosity")
-        if self.has_body:
-            terms.append("body_force_reduction")
-        if self.has_inflow:
-            terms += ["inflow_buffer", f"outflow_buffer({self.outlet})"]
-        if self.body_force[0] != 0.0 or self.body_force[1] != 0.0:
-            terms.append("body_force")
-        return terms
-
-    # ---- equation of state -----------------------------------------------------------------
-    @ti.func
-    def _particle_eos(self, i: ti.i32):
-        p = ti.static(self.state.p)
-        if is_fluid_like(p.kind[i]):
-            rho = p.rho[i]
-            pressure = tait_pressure(rho, self.rho0, self.b_tait, self.gamma) + self.p_background
-            self.state.p_over_rho2[i] = pressure / (rho * rho)
-            self.state.sound[i] = tait_sound_speed(rho, self.rho0, self.c0, self.gamma)
+        return terms + self._common_terms("dummy_walls" if self.dummy else "boundary_repulsion",
+                                          f"outflow_buffer({self.outlet})")
 
     # ---- dummy walls -------------------------------------------------------------------------
     @ti.kernel
@@ -190,13 +141,7 @@ class AccurateScheme:
                 if ti.static(self.has_shifting):
                     self.grad_c[i] = zero
                 if ti.static(self.has_inflow):
-                    if p.kind[i] == OUTFLOW or p.kind[i] == INFLOW:
-                        out = ti.Struct(w=0.0, wv=zero, wrho=0.0)
-                        self.grid.for_each_neighbour(i, p.x, self.open.shepard_pair, out)
-                        self.open_w[i] = out.w
-                        self.open_v[i] = out.wv
-                        self.open_rho[i] = out.wrho
-                        self.open.add_to_outlet_mean(i, out.w, out.wv, out.wrho)
+                    self._open_boundary_sums(i)
 
     @ti.func
     def _continuity_pair(self, i: ti.i32, j: ti.i32, r_ij: ti.math.vec2, r2: ti.f32, acc: ti.template()):
@@ -245,9 +190,7 @@ class AccurateScheme:
                 self.grid.for_each_neighbour(i, p.x, self._momentum_pair, acc)
                 self.state.acc[i] = acc.dvdt + self.body_force
                 if ti.static(self.has_body):
-                    fp, fv = acc.f_p, acc.f_v
-                    if fp.x != 0.0 or fp.y != 0.0 or fv.x != 0.0 or fv.y != 0.0:
-                        self.force_sum[None] += -self.mass * ti.Vector([fp.x, fp.y, fv.x, fv.y], ti.f64)
+                    self._add_body_force(acc.f_p, acc.f_v)
             else:
                 self.state.acc[i] = zero
 
@@ -299,21 +242,21 @@ class AccurateScheme:
         """(Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) [N/m] of the last momentum loop."""
         self._store_body_force(history, slot)
 
-    @ti.kernel
-    def _store_body_force(self, history: ti.template(), slot: ti.i32):
-        history[slot] = self.force_sum[None]
-
     # ---- time integration ------------------------------------------------------------------
     def advance(self, step: int, dt: float, ramp: float, damp: float) -> None:
-        """One step: sort, continuity loop, density update and EOS, dummy walls, momentum loop,
-        then velocity and position (symplectic Euler, see the module docstring)."""
+        """One step: the rates (:meth:`evaluate_rates`), then velocity and position (symplectic
+        Euler, see the module docstring)."""
+        self.evaluate_rates(dt)
+        self.update_motion(dt, ramp, damp)
+
+    def evaluate_rates(self, dt: float) -> None:
+        """Sort, continuity loop, density update by dt and EOS, dummy walls, momentum loop."""
         self.grid.sort(self.state)
         self.compute_density_rate()
         self.update_density(dt)
         if self.has_boundary and self.dummy:
             self.extrapolate_walls()
         self.compute_acceleration()
-        self.update_motion(dt, ramp, damp)
 
     @ti.kernel
     def update_motion(self, dt: ti.f32, ramp: ti.f32, damp: ti.f32):
@@ -339,9 +282,4 @@ class AccurateScheme:
                 if ti.static(self.has_inflow):
                     self.open.enter_outflow(i)
             elif ti.static(self.has_inflow):
-                if kind == INFLOW:
-                    self.open.extrapolate_inflow(i, self.open_w[i], self.open_rho[i])
-                    self.open.advance_inflow(i, dt, ramp)
-                elif kind == OUTFLOW:
-                    self.open.extrapolate_outflow(i, self.open_w[i], self.open_v[i], self.open_rho[i], ramp)
-                    self.open.advance_outflow(i, dt)
+                self._advance_open_boundary(i, kind, dt, ramp)

@@ -23,62 +23,33 @@ import math
 
 import taichi as ti
 
-from .equation_of_state import tait_pressure, tait_sound_speed
-from .open_boundaries import OpenBoundaries
+from .scheme_base import SchemeBase
 from .smoothing import boundary_phi, wendland_c2, wendland_c2_dwdr_over_r, wendland_c2_np
-from .state import BODY, FLUID, INFLOW, OUTFLOW, WALL, is_boundary, is_fluid_like
+from .state import BODY, FLUID, is_boundary, is_fluid_like
 from .terms import (artificial_viscosity_ij, boundary_repulsion_ib, continuity_ij, pressure_ij,
                     tensile_correction_ij, xsph_ij)
 
 
 @ti.data_oriented
-class PaperScheme:
+class PaperScheme(SchemeBase):
     """Rates, Shepard filter and Verlet update of the paper's method for one scene."""
 
     def __init__(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool = False,
                  fused: bool = True):
-        self.state, self.grid = state, grid
-        self.deterministic = bool(deterministic)
         self.fused = bool(fused)
-        f, s, b = scene.fluid, scene.sph, scene.boundary
-        self.h = float(scene.h)
-        self.inv_h = 1.0 / self.h
-        self.inv_h2 = 1.0 / self.h**2
-        self.inv_h4 = 1.0 / self.h**4
-        self.mass = float(scene.particle_mass)                # fluid particle mass m = rho0 dp dy
-        self.mass_b = float(b.mass_ratio * self.mass)         # boundary particle mass m_b
-        self.rho0 = float(f.rho0)
-        self.gamma = float(f.gamma)
-        self.p_background = float(scene.background_pressure)   # P_b, see Scene.background_pressure
-        self.c0 = float(scene.c0)
-        self.b_tait = float(scene.c0**2 * f.rho0 / f.gamma)   # B = c0^2 rho0 / gamma
-        self.alpha = float(scene.alpha)
+        self._setup(scene, state, grid, has_walls, has_body, deterministic, force_sum=self.fused)
+        s = scene.sph
         self.all_pairs = s.viscosity_pairs == "all"
         self.tensile = s.tensile
         self.tensile_exponent = float(s.tensile_exponent)
         self.inv_w_dp = float(1.0 / wendland_c2_np(1.0 / s.h_factor, scene.h))   # 1 / W(dp)
-        self.k_over_beta = float(scene.boundary_K / b.beta)
-        self.mass_factor = float(2.0 * self.mass_b / (self.mass + self.mass_b))
         self.xsph_eps = float(s.xsph_eps)
         self.xsph_continuity = bool(s.xsph_continuity)
         self.shepard_every = int(s.shepard_every)
         self.euler_every = int(s.euler_every)
-        self.body_force = ti.math.vec2(s.body_force_x, s.body_force_y)
-        self.has_boundary = has_walls or has_body
-        self.has_body = has_body
-        self.wall_no_slip = has_walls and scene.domain.side_walls == "no_slip"
-        self.has_inflow = scene.has_inflow
-        self.open = OpenBoundaries(scene, state) if self.has_inflow else None
-        self.tiny_r2 = float(1e-8 * self.h**2)
         cap = state.capacity
         self.rho_filtered = ti.field(ti.f32, shape=cap)
-        if self.has_inflow:   # Shepard sums of the fluid seen by each inflow/outflow particle
-            self.open_w = ti.field(ti.f32, shape=cap)
-            self.open_v = ti.Vector.field(2, ti.f32, shape=cap)
-            self.open_rho = ti.field(ti.f32, shape=cap)
-        if self.has_body and self.fused:   # (Fx, Fy) repulsive, (Fx, Fy) viscous, of the last rate loop
-            self.force_sum = ti.Vector.field(4, ti.f64, shape=())
-        elif self.has_body:   # force on the body from each fluid particle, repulsive and viscous parts
+        if self.has_body and not self.fused:   # force on the body from each fluid particle, both parts
             self.body_force_p = ti.Vector.field(2, ti.f32, shape=cap)
             self.body_force_v = ti.Vector.field(2, ti.f32, shape=cap)
         # the per-particle EOS, handed to CellGrid.sort (one object, so its kernel compiles once)
@@ -91,17 +62,7 @@ class PaperScheme:
             terms.append(f"tensile_correction({self.tensile})")
         if self.shepard_every > 0:
             terms.append("shepard_filter")
-        if self.has_boundary:
-            terms.append("boundary_repulsion")
-            if self.has_body or self.wall_no_slip:
-                terms.append("boundary_viscosity")
-        if self.has_body:
-            terms.append("body_force_reduction")
-        if self.has_inflow:
-            terms += ["inflow_buffer", "outflow_buffer"]
-        if self.body_force[0] != 0.0 or self.body_force[1] != 0.0:
-            terms.append("body_force")
-        return terms
+        return terms + self._common_terms("boundary_repulsion", "outflow_buffer")
 
     # ---- equation of state -----------------------------------------------------------------
     @ti.kernel
@@ -112,15 +73,6 @@ class PaperScheme:
         only after the Shepard filter has changed the densities."""
         for i in range(self.state.count[None]):
             self._particle_eos(i)
-
-    @ti.func
-    def _particle_eos(self, i: ti.i32):
-        p = ti.static(self.state.p)
-        if is_fluid_like(p.kind[i]):
-            rho = p.rho[i]
-            pressure = tait_pressure(rho, self.rho0, self.b_tait, self.gamma) + self.p_background
-            self.state.p_over_rho2[i] = pressure / (rho * rho)
-            self.state.sound[i] = tait_sound_speed(rho, self.rho0, self.c0, self.gamma)
 
     # ---- the fused rate loop ---------------------------------------------------------------
     @ti.kernel
@@ -146,9 +98,7 @@ class PaperScheme:
                 self.state.drho[i] = acc.drho
                 self.state.xsph[i] = acc.xsph
                 if ti.static(self.has_body and self.fused):
-                    fp, fv = acc.f_p, acc.f_v
-                    if fp.x != 0.0 or fp.y != 0.0 or fv.x != 0.0 or fv.y != 0.0:
-                        self.force_sum[None] += -self.mass * ti.Vector([fp.x, fp.y, fv.x, fv.y], ti.f64)
+                    self._add_body_force(acc.f_p, acc.f_v)
                 elif ti.static(self.has_body):
                     self.body_force_p[i] = acc.f_p
                     self.body_force_v[i] = acc.f_v
@@ -160,12 +110,7 @@ class PaperScheme:
                     self.body_force_p[i] = zero
                     self.body_force_v[i] = zero
                 if ti.static(self.has_inflow):
-                    if p.kind[i] == OUTFLOW or p.kind[i] == INFLOW:
-                        out = ti.Struct(w=0.0, wv=zero, wrho=0.0)
-                        self.grid.for_each_neighbour(i, p.x, self.open.shepard_pair, out)
-                        self.open_w[i] = out.w
-                        self.open_v[i] = out.wv
-                        self.open_rho[i] = out.wrho
+                    self._open_boundary_sums(i)
 
     @ti.func
     def _pair(self, i: ti.i32, j: ti.i32, r_ij: ti.math.vec2, r2: ti.f32, acc: ti.template()):
@@ -221,10 +166,6 @@ class PaperScheme:
             self._store_body_force(history, slot)
         else:
             self._reduce_body_force(history, slot)
-
-    @ti.kernel
-    def _store_body_force(self, history: ti.template(), slot: ti.i32):
-        history[slot] = self.force_sum[None]
 
     @ti.kernel
     def _reduce_body_force(self, history: ti.template(), slot: ti.i32):
@@ -307,12 +248,7 @@ class PaperScheme:
                 if ti.static(self.has_inflow):
                     self.open.enter_outflow(i)
             elif ti.static(self.has_inflow):
-                if kind == INFLOW:
-                    self.open.extrapolate_inflow(i, self.open_w[i], self.open_rho[i])
-                    self.open.advance_inflow(i, dt, ramp)
-                elif kind == OUTFLOW:
-                    self.open.extrapolate_outflow(i, self.open_w[i], self.open_v[i], self.open_rho[i], ramp)
-                    self.open.advance_outflow(i, dt)
+                self._advance_open_boundary(i, kind, dt, ramp)
 
     @ti.func
     def _leap_density(self, i: ti.i32, dt: ti.f32, euler: ti.i32):

@@ -19,15 +19,9 @@ def _sim(scene, **kw):
     return Simulation(scene, **kw)
 
 
-def _evaluate(sim, dt=0.0):
+def _evaluate(sim):
     """One rate evaluation of the accurate scheme without moving the particles."""
-    s = sim.scheme
-    sim.grid.sort(sim.state)
-    s.compute_density_rate()
-    s.update_density(dt)
-    if s.has_boundary and s.dummy:
-        s.extrapolate_walls()
-    s.compute_acceleration()
+    sim.scheme.evaluate_rates(0.0)
 
 
 def test_scheme_keys_are_checked_against_the_scheme():
@@ -170,20 +164,3 @@ def test_a_rotated_square_body_is_built_and_runs(scheme):
     sim.run_steps(30)
     fx = sim.force_history()["fx"]
     assert len(fx) == 30 and np.all(np.isfinite(fx))
-
-
-def test_checkpoint_resume_is_exact_for_the_accurate_scheme(tmp_path):
-    from taichi_sph_apps.checkpoint import read_checkpoint, write_checkpoint
-    scene = small_scene(t_end=1.0, **ACC, **{"start.ramp_steps": 800})
-    straight = _sim(scene, deterministic=True)
-    straight.run_steps(80)
-    first = _sim(scene, deterministic=True)
-    first.run_steps(40)
-    write_checkpoint(tmp_path, first)
-    _, state = read_checkpoint(tmp_path)
-    resumed = _sim(scene, deterministic=True)
-    resumed.load_state_dict(state)
-    resumed.run_steps(40)
-    a, b = straight.state.records(), resumed.state.records()
-    for name in a:
-        np.testing.assert_array_equal(a[name], b[name], err_msg=name)

@@ -46,9 +46,10 @@ def _records(sim):
     return sim.state.records()
 
 
-def test_checkpoint_resume_reproduces_the_run_exactly_in_deterministic_mode(tmp_path):
+@pytest.mark.parametrize("scheme", ["paper", "accurate"])
+def test_checkpoint_resume_reproduces_the_run_exactly_in_deterministic_mode(tmp_path, scheme):
     from taichi_sph.simulation import Simulation
-    scene = small_scene(t_end=1.0, **GENTLE)
+    scene = small_scene(t_end=1.0, scheme=scheme, **GENTLE)
     straight = Simulation(scene, deterministic=True)
     straight.run_steps(120)
     first = Simulation(scene, deterministic=True)

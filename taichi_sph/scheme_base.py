@@ -1,0 +1,112 @@
+"""What the paper's and the accurate scheme share: the scene's constants, the equation of state,
+the inflow/outflow buffers (their Shepard sums and their per-step update) and the body-force sum.
+
+Each scheme subclasses :class:`SchemeBase` and keeps its own rate loops and integrator.
+"""
+import taichi as ti
+
+from .equation_of_state import tait_pressure, tait_sound_speed
+from .open_boundaries import OpenBoundaries
+from .state import INFLOW, OUTFLOW, is_fluid_like
+
+
+@ti.data_oriented
+class SchemeBase:
+    def _setup(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool,
+               outlet: str = "pressure", force_sum: bool = True):
+        """Constants and fields of both schemes. ``force_sum``: keep the f64 body-force sum of the
+        last rate loop (see :meth:`_add_body_force`)."""
+        self.state, self.grid = state, grid
+        self.deterministic = bool(deterministic)
+        f, b = scene.fluid, scene.boundary
+        self.h = float(scene.h)
+        self.inv_h = 1.0 / self.h
+        self.inv_h2 = 1.0 / self.h**2
+        self.inv_h4 = 1.0 / self.h**4
+        self.mass = float(scene.particle_mass)                # fluid particle mass m = rho0 dp dy
+        self.rho0 = float(f.rho0)
+        self.gamma = float(f.gamma)
+        self.p_background = float(scene.background_pressure)   # P_b, see Scene.background_pressure
+        self.c0 = float(scene.c0)
+        self.b_tait = float(scene.c0**2 * f.rho0 / f.gamma)   # B = c0^2 rho0 / gamma
+        self.alpha = float(scene.alpha)                       # artificial viscosity, nu = alpha h c0 / 8
+        # Monaghan-Kajtar boundary particles (the paper's walls)
+        self.mass_b = float(b.mass_ratio * self.mass)         # boundary particle mass m_b
+        self.k_over_beta = float(scene.boundary_K / b.beta)
+        self.mass_factor = float(2.0 * self.mass_b / (self.mass + self.mass_b))
+        self.tiny_r2 = float(1e-8 * self.h**2)
+        self.body_force = ti.math.vec2(scene.sph.body_force_x, scene.sph.body_force_y)
+        self.has_boundary = has_walls or has_body
+        self.has_body = has_body
+        self.wall_no_slip = has_walls and scene.domain.side_walls == "no_slip"
+        self.has_inflow = scene.has_inflow
+        self.outlet = outlet
+        self.open = OpenBoundaries(scene, state, outlet=outlet) if self.has_inflow else None
+        cap = state.capacity
+        if self.has_inflow:   # Shepard sums of the fluid seen by each inflow/outflow particle
+            self.open_w = ti.field(ti.f32, shape=cap)
+            self.open_v = ti.Vector.field(2, ti.f32, shape=cap)
+            self.open_rho = ti.field(ti.f32, shape=cap)
+        if self.has_body and force_sum:   # (Fx, Fy) pressure, (Fx, Fy) viscous, of the last rate loop
+            self.force_sum = ti.Vector.field(4, ti.f64, shape=())
+
+    def _common_terms(self, boundary: str, outflow: str) -> list[str]:
+        """The names of the shared terms this scene compiled in."""
+        terms = []
+        if self.has_boundary:
+            terms.append(boundary)
+            if self.has_body or self.wall_no_slip:
+                terms.append("boundary_viscosity")
+        if self.has_body:
+            terms.append("body_force_reduction")
+        if self.has_inflow:
+            terms += ["inflow_buffer", outflow]
+        if self.body_force[0] != 0.0 or self.body_force[1] != 0.0:
+            terms.append("body_force")
+        return terms
+
+    @ti.func
+    def _particle_eos(self, i: ti.i32):
+        """P_i / rho_i^2 and c_i of a fluid-like particle (Tait EOS plus the background P_b)."""
+        p = ti.static(self.state.p)
+        if is_fluid_like(p.kind[i]):
+            rho = p.rho[i]
+            pressure = tait_pressure(rho, self.rho0, self.b_tait, self.gamma) + self.p_background
+            self.state.p_over_rho2[i] = pressure / (rho * rho)
+            self.state.sound[i] = tait_sound_speed(rho, self.rho0, self.c0, self.gamma)
+
+    @ti.func
+    def _open_boundary_sums(self, i: ti.i32):
+        """Shepard sums of the fluid around inflow or outflow particle i, for the buffer update
+        (and the non-reflecting outlet's cross-section mean)."""
+        p = ti.static(self.state.p)
+        if p.kind[i] == OUTFLOW or p.kind[i] == INFLOW:
+            zero = ti.math.vec2(0.0, 0.0)
+            out = ti.Struct(w=0.0, wv=zero, wrho=0.0)
+            self.grid.for_each_neighbour(i, p.x, self.open.shepard_pair, out)
+            self.open_w[i] = out.w
+            self.open_v[i] = out.wv
+            self.open_rho[i] = out.wrho
+            self.open.add_to_outlet_mean(i, out.w, out.wv, out.wrho)
+
+    @ti.func
+    def _advance_open_boundary(self, i: ti.i32, kind: ti.i32, dt: ti.f32, ramp: ti.f32):
+        """Inflow: density extrapolated, then moved with the imposed speed; outflow: the outlet
+        condition, then moved (see :mod:`taichi_sph.open_boundaries`)."""
+        if kind == INFLOW:
+            self.open.extrapolate_inflow(i, self.open_w[i], self.open_rho[i])
+            self.open.advance_inflow(i, dt, ramp)
+        elif kind == OUTFLOW:
+            self.open.extrapolate_outflow(i, self.open_w[i], self.open_v[i], self.open_rho[i], ramp)
+            self.open.advance_outflow(i, dt)
+
+    @ti.func
+    def _add_body_force(self, f_pressure: ti.math.vec2, f_viscous: ti.math.vec2):
+        """Force on the body += -m_i (the acceleration of fluid particle i from body particles)."""
+        if f_pressure.x != 0.0 or f_pressure.y != 0.0 or f_viscous.x != 0.0 or f_viscous.y != 0.0:
+            self.force_sum[None] += -self.mass * ti.Vector([f_pressure.x, f_pressure.y, f_viscous.x, f_viscous.y],
+                                                           ti.f64)
+
+    @ti.kernel
+    def _store_body_force(self, history: ti.template(), slot: ti.i32):
+        history[slot] = self.force_sum[None]
