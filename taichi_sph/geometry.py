@@ -66,8 +66,8 @@ def taylor_green(x: np.ndarray, t: float, amplitude: float, length: float, nu: f
 
 def body_outline(scene: Scene, inset: float, spacing: float, min_points: int = 1) -> np.ndarray:
     """Points about ``spacing`` apart on the body outline moved ``inset`` inward (a circle of radius
-    D/2 - inset, or a square of half-side D/2 - inset rotated by ``body.angle``); empty when the
-    inset reaches the centre."""
+    D/2 - inset, or a square of half-side D/2 - inset rotated by ``body.angle``); one point at the
+    centre when less than half a spacing is left, none when the inset passes the centre by more."""
     b = scene.body
     half = 0.5 * b.diameter - inset
     if half <= -0.5 * spacing:
@@ -148,10 +148,11 @@ def build_layout(scene: Scene) -> Layout:
         # walls run past the inflow and outflow zones so every fluid-like particle is bounded
         start, stop = (x_lo - reach, x_hi + reach) if not d.periodic_x else (0.0, d.length)
         if scene.dummy_walls:   # rows continuing the lattice: y = -(k + 1/2) dy and W + (k + 1/2) dy
-            first = math.floor(start / dp)
-            wx = (np.arange(first, first + int(math.ceil((stop - first * dp) / dp))) + 0.5) * dp
             if d.periodic_x:
                 wx = xs
+            else:
+                first = math.floor(start / dp)
+                wx = (np.arange(first, first + int(math.ceil((stop - first * dp) / dp))) + 0.5) * dp
             rows = [-(k + 0.5) * dy for k in range(scene.wall_layers)]
             rows += [d.width + (k + 0.5) * dy for k in range(scene.wall_layers)]
         else:

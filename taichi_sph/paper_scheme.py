@@ -19,8 +19,6 @@ is summed inside the rate loop instead of in a second pass over every particle. 
 of every term is unchanged; ``fused=False`` keeps the plain sequence (EOS kernel, rate loop,
 reduction kernel) as the reference.
 """
-import math
-
 import taichi as ti
 
 from .scheme_base import SchemeBase
