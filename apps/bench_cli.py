@@ -8,10 +8,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from taichi_sph.devices import ARCHES
+
 
 def add_bench_parser(sub) -> None:
     p = sub.add_parser("bench", help="time the solver: ms per step, particle-steps/s, kernels, scaling")
-    p.add_argument("--arch", default="cpu", choices=("auto", "cpu", "cuda", "vulkan"))
+    p.add_argument("--arch", default="cpu", choices=ARCHES)
     p.add_argument("--particles", type=int, nargs="+", default=None, metavar="N",
                    help="particle counts of the size sweep (e.g. 10000 30000 100000 300000 1000000); "
                         "default: the paper's case only")

@@ -29,6 +29,13 @@ def _digest(array: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(array).tobytes()).hexdigest()
 
 
+def _requested_arch() -> str:
+    """The arch a resume asks for: the one this run uses (cpu for x64/arm64)."""
+    from taichi_sph.runtime import taichi_status
+    arch = taichi_status().get("arch", "cpu")
+    return arch if arch in ("cuda", "vulkan") else "cpu"
+
+
 def write_checkpoint(folder: Path, sim) -> Path:
     data = sim.state_dict()
     arrays = {f"rec_{k}": v for k, v in data["records"].items()}
@@ -37,6 +44,7 @@ def write_checkpoint(folder: Path, sim) -> Path:
     header = {"format": FORMAT, "version": VERSION, "scene": sim.scene.to_dict(),
               "step_count": int(data["step_count"]), "particle_steps": int(data["particle_steps"]),
               "dt": float(data["dt"]), "time_s": float(sim.time), "deterministic": bool(sim.deterministic),
+              "arch": _requested_arch(),
               "checksums": {k: _digest(v) for k, v in arrays.items()}}
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
     path = Path(folder) / NAME

@@ -8,6 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from taichi_sph.devices import ARCHES
 from taichi_sph.scene import SceneError, load_scene, parse_overrides
 
 
@@ -36,7 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scene", nargs="?", help="scene TOML (default: the paper's cylinder case)")
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scene key, e.g. --set re=40 --set body.diameter=0.3")
-    run.add_argument("--arch", default="auto", choices=("auto", "cpu", "cuda", "vulkan"))
+    run.add_argument("--arch", default=None, choices=ARCHES,
+                     help="auto (default: CUDA, else a Vulkan GPU, else the CPU; a resume: the arch of "
+                          "the run it resumes), cpu, cuda or vulkan")
     run.add_argument("--out", type=Path, default=None, help="folder for summary.json and forces.csv")
     run.add_argument("--checkpoint-every", default=None, metavar="SECONDS|STEPS",
                      help="write OUT/checkpoint.npz every so many wall seconds (600s, 10min) or steps (5000)")
@@ -105,6 +108,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise SceneError(str(exc)) from None
             scene = scene_from_dict(header["scene"], overrides)
             args.deterministic = args.deterministic or header.get("deterministic", False)
+            if args.arch is None:   # the arch of the run it resumes (older checkpoints: auto)
+                args.arch = header.get("arch", "auto")
             if args.out is None:
                 args.out = args.resume
         else:
@@ -124,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from taichi_sph.runtime import init_taichi
     try:
-        arch = init_taichi(args.arch)
+        arch = init_taichi(args.arch or "auto")
     except (RuntimeError, ValueError) as exc:
         print(f"taichi-sph: error: {exc}", file=sys.stderr)
         return 2

@@ -42,7 +42,8 @@ class Interrupted(Exception):
 class StabilityMonitor:
     """Checks the particle state every chunk and counts warnings.
 
-    Stops the run (:class:`Diverged`, with the step, time, particle and reason) on a non-finite
+    Stops the run (:class:`Diverged`, with the step, time, particle and reason) on particles
+    lost or made (alive != alive at the start + spawned - removed at the outlet), a non-finite
     value, a density more than 30 % off rho0, a Mach number max|v|/c0 above 1, a fluid particle
     outside the domain, or a time step above the acoustic limit h / (c_max + |v|_max) or above
     sqrt(h / |a|_max) (four times the force limit 0.25 sqrt(h/|a|) of Monaghan 1992). Counts, per
@@ -92,6 +93,12 @@ class StabilityMonitor:
             return f"particle {i} at ({x[i][0]:.4g}, {x[i][1]:.4g})"
 
         self.checks += 1
+        alive, expected = sim.particle_balance(snap["kind"])
+        if alive != expected:
+            st = sim.state
+            raise Diverged(f"{abs(expected - alive)} particles {'lost' if alive < expected else 'appeared'} {where}: "
+                           f"{alive} alive, expected {expected} (at the start {st.baseline} + spawned "
+                           f"{int(st.spawned[None])} - removed at the outlet {int(st.removed[None])})")
         bad = ~np.isfinite(rho) | ~np.all(np.isfinite(v), axis=1) | ~np.all(np.isfinite(x), axis=1)
         if bad.any():
             i = int(np.argmax(bad))
@@ -317,6 +324,7 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
         "setup_time_s": setup_s,
         "particle_steps_per_second": done / wall_s if wall_s > 0 else None,
         "arch": arch,
+        "device": _device(),
         "deterministic": sim.deterministic,
         "stability": monitor.report() if monitor is not None else None,
         "start_up_warnings": scene.start_up_warnings(),
@@ -327,6 +335,11 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
                     "dt_boundary_viscous": scene.dt_boundary_viscous},
         "scene": scene.to_dict(),
     }
+
+
+def _device() -> dict | None:
+    from taichi_sph.runtime import device_summary, taichi_status
+    return device_summary() if taichi_status() else None
 
 
 def estimate_memory_bytes(scene: Scene) -> int:
@@ -347,6 +360,11 @@ def available_memory_bytes() -> int | None:
     return None
 
 
+def _device_text(summary: dict) -> str:
+    d = summary.get("device")
+    return summary["arch"] if not d else f"{d['arch']} ({d['name']}, {d['type']})"
+
+
 def format_report(summary: dict) -> str:
     def num(value, fmt="{:.4f}"):
         return "n/a" if value is None else fmt.format(value)
@@ -363,7 +381,7 @@ def format_report(summary: dict) -> str:
         f"particles   {summary['particles']} (fluid {counts['fluid']}, wall {counts['wall']}, body {counts['body']}, "
         f"inflow {counts['inflow']}, outflow {counts['outflow']})",
         f"steps       {summary['steps']} (dt = {summary['dt_s']:.4g} s), simulated {summary['sim_time_s']:.3f} s",
-        f"wall time   {summary['wall_time_s']:.1f} s on {summary['arch']}, "
+        f"wall time   {summary['wall_time_s']:.1f} s on {_device_text(summary)}, "
         f"{num(summary['particle_steps_per_second'], '{:.3g}')} particle-steps/s",
     ]
     ref = summary.get("compared_with")

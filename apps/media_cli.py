@@ -15,10 +15,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from taichi_sph.devices import ARCHES
 from taichi_sph.scene import SceneError, load_scene, parse_overrides
 
 FIELD_CHOICES = ("velocity", "speed", "vorticity", "pressure")   # = render.FIELDS (a test checks)
-ARCH_CHOICES = ("auto", "cpu", "cuda", "vulkan")
 
 
 def _scene_arguments(parser) -> None:
@@ -26,7 +26,7 @@ def _scene_arguments(parser) -> None:
     parser.add_argument("scene", nargs="?", help="scene TOML (default: the paper's cylinder case)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene key, e.g. --set re=100 --set dp=0.025")
-    parser.add_argument("--arch", default="auto", choices=ARCH_CHOICES)
+    parser.add_argument("--arch", default="auto", choices=ARCHES)
 
 
 def add_render_parser(sub) -> None:

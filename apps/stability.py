@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from taichi_sph.devices import ARCHES
 from taichi_sph.scene import load_scene
 
 from .outputs import write_atomic, write_json
@@ -162,7 +163,7 @@ def add_stability_parser(sub) -> None:
     p.add_argument("--quick", action="store_true", help="shorter runs")
     p.add_argument("--out", type=Path, default=None, help="folder (default: stability or stability-quick)")
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
-    p.add_argument("--arch", default="cpu", choices=("auto", "cpu", "cuda", "vulkan"))
+    p.add_argument("--arch", default="cpu", choices=ARCHES)
 
 
 def main_stability(args) -> int:

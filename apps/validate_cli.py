@@ -6,6 +6,8 @@ import os
 import sys
 from pathlib import Path
 
+from taichi_sph.devices import ARCHES
+
 
 def add_validate_parser(sub) -> None:
     p = sub.add_parser("validate", help="run the validation cases and write a report")
@@ -13,7 +15,7 @@ def add_validate_parser(sub) -> None:
     p.add_argument("--out", type=Path, default=None,
                    help="report folder (default: validation-quick or validation in the current folder)")
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1), help="cases run side by side")
-    p.add_argument("--arch", default="cpu", choices=("auto", "cpu", "cuda", "vulkan"))
+    p.add_argument("--arch", default="cpu", choices=ARCHES)
     p.add_argument("--report-only", action="store_true", help="write the report from the finished cases, run nothing")
 
 

@@ -39,7 +39,8 @@ density wave upstream of the body until the run blew up (dp = 0.05, Re 20, t = 3
 paper's scheme avoids it with the Verlet leap over 2 dt.
 
 The force on the body is the reaction of the body's dummy particles on the fluid, split into
-the pressure term and the viscous term, summed (f64) in the rate loop.
+the pressure term and the viscous term, written per particle in the momentum loop and summed in a
+fixed order when recorded.
 """
 import taichi as ti
 
@@ -58,9 +59,9 @@ class AccurateScheme(SchemeBase):
     """Rates and symplectic-Euler update of the accurate scheme for one scene."""
 
     def __init__(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool = False,
-                 fused: bool = True):
+                 f64_sums: bool = True):
         a = scene.accurate
-        self._setup(scene, state, grid, has_walls, has_body, deterministic, outlet=a.outlet)
+        self._setup(scene, state, grid, has_walls, has_body, deterministic, outlet=a.outlet, f64_sums=f64_sums)
         self.eta2 = float(0.01 * self.h**2)
         self.nu = float(scene.viscosity)
         self.morris = a.viscosity == "morris"
@@ -180,8 +181,6 @@ class AccurateScheme(SchemeBase):
     def compute_acceleration(self):
         """dv/dt of every fluid particle at (x^n, rho^{n+1}, v^n), and the force on the body."""
         p = ti.static(self.state.p)
-        if ti.static(self.has_body):
-            self.force_sum[None] = ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64)
         for i in range(self.state.count[None]):
             zero = ti.math.vec2(0.0, 0.0)
             if p.kind[i] == FLUID:
@@ -190,9 +189,11 @@ class AccurateScheme(SchemeBase):
                 self.grid.for_each_neighbour(i, p.x, self._momentum_pair, acc)
                 self.state.acc[i] = acc.dvdt + self.body_force
                 if ti.static(self.has_body):
-                    self._add_body_force(acc.f_p, acc.f_v)
+                    self._set_body_force(i, acc.f_p, acc.f_v)
             else:
                 self.state.acc[i] = zero
+                if ti.static(self.has_body):
+                    self._set_body_force(i, zero, zero)
 
     @ti.func
     def _viscous(self, m_j: ti.f32, v_ij: ti.math.vec2, r_ij: ti.math.vec2, r2: ti.f32, r_len: ti.f32,
@@ -236,11 +237,6 @@ class AccurateScheme(SchemeBase):
                     if kind_j == BODY:
                         acc.f_p += f_p
                         acc.f_v += f_v
-
-    # ---- force on the body -----------------------------------------------------------------
-    def reduce_body_force(self, history, slot: int) -> None:
-        """(Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) [N/m] of the last momentum loop."""
-        self._store_body_force(history, slot)
 
     # ---- time integration ------------------------------------------------------------------
     def advance(self, step: int, dt: float, ramp: float, damp: float) -> None:

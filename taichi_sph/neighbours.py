@@ -11,7 +11,7 @@ The cell walk, the periodic wrap and the minimum-image distance live only in
 :meth:`CellGrid.for_each_neighbour`, the single neighbour-loop idiom of the code.
 
 Performance (see assets/bench/NOTES.md): the scan also resets the counts for the next sort and
-hands each cell a fill cursor, so a sort is three parallel loops and one short serial one; the
+hands each cell a fill cursor, so a sort is a count, a blocked scan, a scatter and a copy; the
 copy back can run a per-particle ``finish`` function (the scheme's equation of state) in the same
 loop. None of this changes which pairs are visited or their order.
 """
@@ -20,6 +20,7 @@ import math
 
 import taichi as ti
 
+from .blocked import BlockedScan
 from .state import DEAD, ParticleState, copy_record
 
 
@@ -34,14 +35,13 @@ class CellGrid:
 
     ``periodic`` marks the axes that wrap; on those, the box length must be the period.
     ``deterministic`` serialises the scatter so that the order inside a cell, and with it every
-    floating-point sum, is the same from run to run. ``scan``: "serial" (one thread walks the
-    cells; the CPU, where Taichi's PrefixSumExecutor refuses to run), "device" (the executor's
-    parallel scan: CUDA and Vulkan, where a serial loop over a large grid is very slow) or
-    "auto" (device on a GPU arch, serial otherwise).
+    floating-point sum, is the same from run to run. The counts are prefix-summed by
+    :class:`taichi_sph.blocked.BlockedScan` on every arch (no subgroup operations: see there why
+    Taichi's PrefixSumExecutor is not used).
     """
 
     def __init__(self, lo, hi, radius: float, capacity: int, periodic=(False, False),
-                 cells_per_radius: int = 2, deterministic: bool = False, scan: str = "auto"):
+                 cells_per_radius: int = 2, deterministic: bool = False):
         self.lo = (float(lo[0]), float(lo[1]))
         self.length = (float(hi[0] - lo[0]), float(hi[1] - lo[1]))
         self.radius = float(radius)
@@ -66,16 +66,7 @@ class CellGrid:
         self.cell_fill = ti.field(ti.i32, shape=self.n_cells + 1)    # next free slot of each cell
         self.particle_cell = ti.field(ti.i32, shape=capacity)
         self._counts_dirty = False   # a sort stopped between its count and its scan
-        if scan == "auto":
-            arch = ti.lang.impl.current_cfg().arch
-            scan = "device" if arch in (ti.cuda, ti.vulkan) else "serial"
-        if scan not in ("serial", "device"):
-            raise ValueError(f"scan: {scan!r} is not one of auto, serial, device")
-        self.scan = scan
-        if scan == "device":
-            from taichi.algorithms import PrefixSumExecutor
-            self.scan_buffer = ti.field(ti.i32, shape=self.n_cells + 1)
-            self._executor = PrefixSumExecutor(self.n_cells + 1)   # inclusive, in place
+        self._scan_counts = BlockedScan(self.n_cells + 1)
 
     # ---- geometry helpers ------------------------------------------------------------------
     @ti.func
@@ -116,12 +107,7 @@ class CellGrid:
             self._clear_counts()
         self._counts_dirty = True
         self._count(state.p, state.count)
-        if self.scan == "device":
-            self._load_scan_buffer()
-            self._executor.run(self.scan_buffer)
-            self._starts_from_scan_buffer()
-        else:
-            self._scan()
+        self._scan()
         self._counts_dirty = False
         if self.deterministic:
             self._scatter_serial(state.p, state.spare, state.count)
@@ -146,32 +132,19 @@ class CellGrid:
 
     @ti.kernel
     def _scan(self):
-        """Serialized exclusive prefix sum of the counts into cell starts (the CPU path: Taichi's
-        PrefixSumExecutor refuses the CPU). Also sets each cell's fill cursor to its start and
-        resets the count for the next sort, so no separate clearing loop is needed."""
-        self.cell_start[0] = 0
-        ti.loop_config(serialize=True)
-        for c in range(self.n_cells + 1):
-            start = self.cell_start[c]
+        """Exclusive prefix sum of the counts into cell starts (the DEAD bucket last, so
+        cell_start[n_cells] is the live count and cell_start[n_cells + 1] the total). Also sets
+        each cell's fill cursor to its start and resets the count for the next sort, so no
+        separate clearing loop is needed."""
+        self._scan_counts.exclusive(self.cell_count, self._set_start)
+
+    @ti.func
+    def _set_start(self, c: ti.i32, start: ti.i32):
+        self.cell_start[c] = start
+        self.cell_fill[c] = start
+        if c == self.n_cells:
             self.cell_start[c + 1] = start + self.cell_count[c]
-            self.cell_fill[c] = start
-            self.cell_count[c] = 0
-
-    @ti.kernel
-    def _load_scan_buffer(self):
-        for c in range(self.n_cells + 1):
-            self.scan_buffer[c] = self.cell_count[c]
-
-    @ti.kernel
-    def _starts_from_scan_buffer(self):
-        """The device scan's epilogue: the same starts, cursors and reset counts as :meth:`_scan`,
-        from the inclusive sums in ``scan_buffer``, in parallel."""
-        self.cell_start[0] = 0
-        for c in range(self.n_cells + 1):
-            end = self.scan_buffer[c]
-            self.cell_start[c + 1] = end
-            self.cell_fill[c] = end - self.cell_count[c]
-            self.cell_count[c] = 0
+        self.cell_count[c] = 0
 
     @ti.kernel
     def _scatter(self, p: ti.template(), spare: ti.template(), count: ti.template()):

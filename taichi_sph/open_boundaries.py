@@ -115,13 +115,15 @@ class OpenBoundaries:
             p.kind[i] = FLUID
             k = ti.atomic_add(self.state.count[None], 1)
             if k < self.state.capacity:
+                ti.atomic_add(self.state.spawned[None], 1)
                 p.x[k] = ti.math.vec2(x.x - self.respawn_shift, x.y)
                 p.v[k] = v
                 p.v_prev[k] = v
                 p.rho[k] = p.rho[i]
                 p.rho_prev[k] = p.rho_prev[i]
                 p.kind[k] = INFLOW
-            else:
+            else:   # refused: give the slot back, so count never passes the capacity
+                ti.atomic_sub(self.state.count[None], 1)
                 ti.atomic_add(self.state.overflow[None], 1)
 
     @ti.func
@@ -171,6 +173,7 @@ class OpenBoundaries:
         p.x[i] += dt * p.v[i]
         if p.x[i].x > self.x_remove:
             p.kind[i] = DEAD
+            ti.atomic_add(self.state.removed[None], 1)
 
 
 def ramp_factor(step: int, damping_steps: int, ramp_steps: int, shape: str) -> float:

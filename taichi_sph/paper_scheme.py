@@ -14,10 +14,10 @@ Terms a scene does not need are compiled out with ``ti.static``: no boundary par
 scene, no boundary branch; no inflow, no inflow/outflow code; free-slip walls, no Pi_ib on walls.
 
 ``fused`` (the default) is the fast path measured in assets/bench/NOTES.md: the equation of
-state runs inside the neighbour sort's copy loop (see ``sort_finish``) and the force on the body
-is summed inside the rate loop instead of in a second pass over every particle. The arithmetic
-of every term is unchanged; ``fused=False`` keeps the plain sequence (EOS kernel, rate loop,
-reduction kernel) as the reference.
+state runs inside the neighbour sort's copy loop (see ``sort_finish``). The arithmetic of every
+term is unchanged; ``fused=False`` keeps the plain sequence (EOS kernel, rate loop) as the
+reference. The force on the body is written per particle in the rate loop and summed in a fixed
+order when it is recorded (:meth:`SchemeBase.reduce_body_force`).
 """
 import taichi as ti
 
@@ -33,9 +33,9 @@ class PaperScheme(SchemeBase):
     """Rates, Shepard filter and Verlet update of the paper's method for one scene."""
 
     def __init__(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool = False,
-                 fused: bool = True):
+                 fused: bool = True, f64_sums: bool = True):
         self.fused = bool(fused)
-        self._setup(scene, state, grid, has_walls, has_body, deterministic, force_sum=self.fused)
+        self._setup(scene, state, grid, has_walls, has_body, deterministic, f64_sums=f64_sums)
         s = scene.sph
         self.all_pairs = s.viscosity_pairs == "all"
         self.tensile = s.tensile
@@ -47,9 +47,6 @@ class PaperScheme(SchemeBase):
         self.euler_every = int(s.euler_every)
         cap = state.capacity
         self.rho_filtered = ti.field(ti.f32, shape=cap)
-        if self.has_body and not self.fused:   # force on the body from each fluid particle, both parts
-            self.body_force_p = ti.Vector.field(2, ti.f32, shape=cap)
-            self.body_force_v = ti.Vector.field(2, ti.f32, shape=cap)
         # the per-particle EOS, handed to CellGrid.sort (one object, so its kernel compiles once)
         self.sort_finish = self._particle_eos if self.fused else None
 
@@ -83,8 +80,6 @@ class PaperScheme(SchemeBase):
         so that the Verlet leap over 2 dt stays stable for the viscous terms (see verlet_step).
         """
         p = ti.static(self.state.p)
-        if ti.static(self.has_body and self.fused):
-            self.force_sum[None] = ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64)
         for i in range(self.state.count[None]):
             zero = ti.math.vec2(0.0, 0.0)
             if p.kind[i] == FLUID:
@@ -95,18 +90,14 @@ class PaperScheme(SchemeBase):
                 self.state.acc[i] = acc.dvdt + self.body_force
                 self.state.drho[i] = acc.drho
                 self.state.xsph[i] = acc.xsph
-                if ti.static(self.has_body and self.fused):
-                    self._add_body_force(acc.f_p, acc.f_v)
-                elif ti.static(self.has_body):
-                    self.body_force_p[i] = acc.f_p
-                    self.body_force_v[i] = acc.f_v
+                if ti.static(self.has_body):
+                    self._set_body_force(i, acc.f_p, acc.f_v)
             else:
                 self.state.acc[i] = zero
                 self.state.drho[i] = 0.0
                 self.state.xsph[i] = zero
-                if ti.static(self.has_body and not self.fused):
-                    self.body_force_p[i] = zero
-                    self.body_force_v[i] = zero
+                if ti.static(self.has_body):
+                    self._set_body_force(i, zero, zero)
                 if ti.static(self.has_inflow):
                     self._open_boundary_sums(i)
 
@@ -150,29 +141,6 @@ class PaperScheme(SchemeBase):
                     if kind_j == BODY:
                         acc.f_p += f_ib
                         acc.f_v += visc
-
-    # ---- force on the body -----------------------------------------------------------------
-    def reduce_body_force(self, history, slot: int) -> None:
-        """Force on the body = -(sum over fluid i of m_i times its acceleration from body particles).
-
-        Writes (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) [N per metre of span] of the last
-        :meth:`compute_rates` to ``history[slot]``, accumulated in f64. "Pressure" is the
-        Monaghan-Kajtar repulsion (it carries the fluid pressure onto the body), "viscous" the
-        Pi_ib term. The fused path summed it in the rate loop and only copies it here.
-        """
-        if self.fused:
-            self._store_body_force(history, slot)
-        else:
-            self._reduce_body_force(history, slot)
-
-    @ti.kernel
-    def _reduce_body_force(self, history: ti.template(), slot: ti.i32):
-        history[slot] = ti.Vector([0.0, 0.0, 0.0, 0.0], ti.f64)
-        for i in range(self.state.count[None]):
-            fp = self.body_force_p[i]
-            fv = self.body_force_v[i]
-            if fp.x != 0.0 or fp.y != 0.0 or fv.x != 0.0 or fv.y != 0.0:
-                history[slot] += -self.mass * ti.Vector([fp.x, fp.y, fv.x, fv.y], ti.f64)
 
     # ---- Shepard filter --------------------------------------------------------------------
     @ti.kernel

@@ -1,20 +1,23 @@
-"""The one place that initialises Taichi.
+"""The one place that initialises Taichi, and the one list of arch names.
 
-``ti.init(arch=ti.gpu)`` and ``ti.opengl`` crash on machines without a GPU, so ``auto`` asks for
-CUDA, then Vulkan, then the CPU explicitly. A second ``ti.init`` would invalidate every field, so
-this module initialises once and refuses a different arch later in the same process.
+``ti.init(arch=ti.gpu)`` and ``ti.opengl`` crash on machines without a GPU, and Taichi's own
+fallback ``[ti.cuda, ti.vulkan, ti.cpu]`` takes a CPU-type Vulkan device (Mesa's llvmpipe) over
+the native CPU backend; so ``auto`` asks the drivers first (:mod:`taichi_sph.devices`) and
+initialises exactly one arch. A second ``ti.init`` would invalidate every field, so this module
+initialises once and refuses a different arch later in the same process.
 """
 from __future__ import annotations
 
 import taichi as ti
 
-ARCHES = ("auto", "cpu", "cuda", "vulkan")
+from .devices import ARCHES, Device, best_device, device_for
 _current: dict = {}
 
 
 def init_taichi(arch: str = "cpu", debug: bool = False, kernel_profiler: bool = False) -> str:
     """Initialise Taichi once for ``arch`` and return the name of the arch actually used.
 
+    ``auto``: CUDA, else a Vulkan GPU, else the CPU (never a CPU-type Vulkan device).
     ``kernel_profiler`` turns on Taichi's per-kernel timer (``ti.profiler``), for the benchmark;
     it adds a little per-launch overhead, so ordinary runs leave it off. Asking for it after
     Taichi was initialised without it raises RuntimeError (it cannot be switched on later)."""
@@ -26,14 +29,30 @@ def init_taichi(arch: str = "cpu", debug: bool = False, kernel_profiler: bool = 
         if kernel_profiler and not _current["kernel_profiler"]:
             raise RuntimeError("Taichi is already initialised without the kernel profiler")
         return _current["arch"]
-    wanted = {"auto": [ti.cuda, ti.vulkan, ti.cpu], "cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch]
-    ti.init(arch=wanted, default_fp=ti.f32, default_ip=ti.i32, debug=debug,
-            offline_cache=True, log_level=ti.WARN, kernel_profiler=bool(kernel_profiler))
+    device = best_device() if arch == "auto" else device_for(arch)
+    if device is None:
+        raise RuntimeError(f"--arch {arch}: no {arch} device on this machine")
+    ti.init(arch={"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[device.arch], default_fp=ti.f32,
+            default_ip=ti.i32, debug=debug, offline_cache=True, log_level=ti.WARN,
+            kernel_profiler=bool(kernel_profiler))
     used = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
-    if arch in ("cuda", "vulkan") and used not in (arch,):
-        raise RuntimeError(f"--arch {arch}: not available on this machine (Taichi fell back to {used})")
-    _current.update(arch=used, requested=arch, kernel_profiler=bool(kernel_profiler))
+    if used != device.arch and not (device.arch == "cpu" and used in ("x64", "arm64")):
+        raise RuntimeError(f"--arch {arch}: {device.describe()} could not be opened (Taichi fell back to {used})")
+    _current.update(arch=used, requested=arch, kernel_profiler=bool(kernel_profiler), device=device)
     return used
+
+
+def current_device() -> Device:
+    """The device Taichi runs on (after :func:`init_taichi`)."""
+    if not _current:
+        raise RuntimeError("Taichi is not initialised (call init_taichi first)")
+    return _current["device"]
+
+
+def device_summary() -> dict:
+    """The device as summary.json and the bench report give it."""
+    d = current_device()
+    return {"arch": _current["arch"], "name": d.name, "type": d.kind, "float64": d.float64}
 
 
 def taichi_status() -> dict:

@@ -6,6 +6,7 @@ Each scheme subclasses :class:`SchemeBase` and keeps its own rate loops and inte
 import taichi as ti
 
 from .equation_of_state import tait_pressure, tait_sound_speed
+from .blocked import BlockedSum
 from .open_boundaries import OpenBoundaries
 from .state import INFLOW, OUTFLOW, is_fluid_like
 
@@ -13,9 +14,9 @@ from .state import INFLOW, OUTFLOW, is_fluid_like
 @ti.data_oriented
 class SchemeBase:
     def _setup(self, scene, state, grid, has_walls: bool, has_body: bool, deterministic: bool,
-               outlet: str = "pressure", force_sum: bool = True):
-        """Constants and fields of both schemes. ``force_sum``: keep the f64 body-force sum of the
-        last rate loop (see :meth:`_add_body_force`)."""
+               outlet: str = "pressure", f64_sums: bool = True):
+        """Constants and fields of both schemes. ``f64_sums``: sum the body force in f64 (False:
+        in f32 along the same fixed tree, for devices without f64; see :class:`BlockedSum`)."""
         self.state, self.grid = state, grid
         self.deterministic = bool(deterministic)
         f, b = scene.fluid, scene.boundary
@@ -47,8 +48,9 @@ class SchemeBase:
             self.open_w = ti.field(ti.f32, shape=cap)
             self.open_v = ti.Vector.field(2, ti.f32, shape=cap)
             self.open_rho = ti.field(ti.f32, shape=cap)
-        if self.has_body and force_sum:   # (Fx, Fy) pressure, (Fx, Fy) viscous, of the last rate loop
-            self.force_sum = ti.Vector.field(4, ti.f64, shape=())
+        if self.has_body:   # force on the body from each fluid particle: (Fx, Fy) pressure, (Fx, Fy) viscous
+            self.body_force_i = ti.Vector.field(4, ti.f32, shape=cap)
+            self.body_force_sum = BlockedSum(cap, use_f64=f64_sums)
 
     def _common_terms(self, boundary: str, outflow: str) -> list[str]:
         """The names of the shared terms this scene compiled in."""
@@ -101,12 +103,14 @@ class SchemeBase:
             self.open.advance_outflow(i, dt)
 
     @ti.func
-    def _add_body_force(self, f_pressure: ti.math.vec2, f_viscous: ti.math.vec2):
-        """Force on the body += -m_i (the acceleration of fluid particle i from body particles)."""
-        if f_pressure.x != 0.0 or f_pressure.y != 0.0 or f_viscous.x != 0.0 or f_viscous.y != 0.0:
-            self.force_sum[None] += -self.mass * ti.Vector([f_pressure.x, f_pressure.y, f_viscous.x, f_viscous.y],
-                                                           ti.f64)
+    def _set_body_force(self, i: ti.i32, f_pressure: ti.math.vec2, f_viscous: ti.math.vec2):
+        """Force on the body from fluid particle i: -m_i (its acceleration from body particles),
+        pressure and viscous parts; every particle writes its slot (zero if it touches no body),
+        so the sum needs no atomics and runs in a fixed order."""
+        self.body_force_i[i] = -self.mass * ti.Vector([f_pressure.x, f_pressure.y, f_viscous.x, f_viscous.y])
 
-    @ti.kernel
-    def _store_body_force(self, history: ti.template(), slot: ti.i32):
-        history[slot] = self.force_sum[None]
+    def reduce_body_force(self, history, slot: int) -> None:
+        """history[slot] = (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) [N per metre of
+        span] of the last rate loop: the per-particle forces summed in a fixed order
+        (:class:`taichi_sph.blocked.BlockedSum`)."""
+        self.body_force_sum.sum_into(self.body_force_i, self.state.count, history, slot)

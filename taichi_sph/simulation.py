@@ -30,12 +30,23 @@ class CapacityError(RuntimeError):
     pass
 
 
-class Simulation:
-    """``optimised`` (default) is the fast path of assets/bench/NOTES.md (the EOS fused into the
-    neighbour sort, the body force summed in the rate loop); False runs the plain kernel sequence
-    (sort, EOS, rate loop, force reduction), which it must match bit for bit."""
+def _device_has_f64() -> bool:
+    """f64 in kernels on the device Taichi runs on (True before init_taichi: the CPU)."""
+    from .runtime import current_device, taichi_status
+    return current_device().float64 if taichi_status() else True
 
-    def __init__(self, scene: Scene, deterministic: bool = False, optimised: bool = True):
+
+class Simulation:
+    """``optimised`` (default) is the fast path of assets/bench/NOTES.md (the paper scheme's EOS
+    fused into the neighbour sort); False runs the plain kernel sequence (sort, EOS, rate loop),
+    which it must match bit for bit. ``f64_sums``: the body-force sums in f64 (default: where
+    the device has f64); False forces the f32 tree of devices without it.
+
+    No step reads anything back from the device: the particle-step tally and the capacity
+    overflow are read every ``flush_every`` steps and at the end of :meth:`run_steps`."""
+
+    def __init__(self, scene: Scene, deterministic: bool = False, optimised: bool = True,
+                 f64_sums: bool | None = None):
         self.scene = scene
         layout = build_layout(scene)
         self.layout = layout
@@ -48,16 +59,21 @@ class Simulation:
         self.has_body = layout.count(BODY) > 0
         self.deterministic = bool(deterministic)
         self.optimised = bool(optimised)
+        self.f64_sums = _device_has_f64() if f64_sums is None else bool(f64_sums)
+        options = {"fused": self.optimised} if scene.scheme == "paper" else {}
         self.scheme = SCHEMES[scene.scheme](scene, self.state, self.grid, has_walls, self.has_body,
-                                            deterministic=self.deterministic, fused=self.optimised)
+                                            deterministic=self.deterministic, f64_sums=self.f64_sums, **options)
         self.dt = float(scene.time_step)
         # start-up damping: v *= exp(-dt / tau) per step, tau = 1 / omega of the slowest acoustic
         # mode across the domain (W / (pi c0)), i.e. critical damping of that mode
         tau = scene.domain.width / (np.pi * scene.c0)
         self.damping_factor = float(np.exp(-self.dt / tau))
         self.step_count = 0
-        self.particle_steps = 0
-        self._history = ti.Vector.field(4, ti.f64, shape=HISTORY_CHUNK)
+        self._particle_steps = 0          # tallied on the device since the last flush, see _flush_counters
+        self._unflushed_steps = 0
+        # the device tally is i32: flush before it could pass 2^31
+        self.flush_every = max(1, min(1000, (2**31 - 1) // max(1, self.state.capacity)))
+        self._history = ti.Vector.field(4, ti.f64 if self.f64_sums else ti.f32, shape=HISTORY_CHUNK)
         self._history_steps: list[int] = []
         self._history_chunks: list[np.ndarray] = []
         self._pending: list[int] = []
@@ -70,6 +86,22 @@ class Simulation:
     @property
     def particle_count(self) -> int:
         return int(self.state.count[None])
+
+    @property
+    def particle_steps(self) -> int:
+        """Particles times steps so far (live particles after each step), for throughput."""
+        self._flush_counters()
+        return self._particle_steps
+
+    def _flush_counters(self) -> None:
+        """Read the device tallies (a sync): the particle-step sum and the spawn overflow."""
+        if self._unflushed_steps:
+            self._particle_steps += int(self.state.counted_steps[None])
+            self.state.counted_steps[None] = 0
+            self._unflushed_steps = 0
+        if self.state.overflow[None]:
+            raise CapacityError(f"particle capacity {self.state.capacity} exceeded by step {self.step_count} "
+                                f"(t = {self.time:.4g} s): the inflow could not spawn")
 
     def step(self) -> None:
         """Advance one time step with the scheme's integrator (one rate evaluation per step) and
@@ -84,15 +116,23 @@ class Simulation:
             self._pending.append(n)
             if len(self._pending) == HISTORY_CHUNK:
                 self._flush_history()
-        self.particle_steps += self.particle_count
+        self.state.count_step()
         self.step_count += 1
-        if self.state.overflow[None]:
-            raise CapacityError(f"particle capacity {self.state.capacity} exceeded at step {n} "
-                                f"(t = {self.time:.4g} s): the inflow could not spawn")
+        self._unflushed_steps += 1
+        if self._unflushed_steps >= self.flush_every:
+            self._flush_counters()
 
     def run_steps(self, steps: int) -> None:
         for _ in range(int(steps)):
             self.step()
+        self._flush_counters()
+
+    def particle_balance(self, kinds: np.ndarray | None = None) -> tuple[int, int]:
+        """(alive, expected): particles alive now, and alive at the start + spawned at the inlet
+        - removed at the outlet. They differ only if particles were lost (or made) elsewhere."""
+        if kinds is None:
+            kinds = self.state.p.kind.to_numpy()[: self.particle_count]
+        return self.state.balance(kinds)
 
     # ---- outputs -----------------------------------------------------------------------------
     def _flush_history(self) -> None:
@@ -119,8 +159,6 @@ class Simulation:
         the ramp follow from the step) and the force history so far."""
         history = self.force_history()
         records = self.state.records()
-        if hasattr(self.scheme, "extra_records"):   # scheme scratch a resume needs (prefixed "scheme_")
-            records.update({f"scheme_{k}": v for k, v in self.scheme.extra_records().items()})
         return {"records": records, "step_count": self.step_count,
                 "particle_steps": self.particle_steps, "dt": self.dt,
                 "history_steps": history["step"],
@@ -132,11 +170,10 @@ class Simulation:
         if abs(float(data["dt"]) - self.dt) > 1e-12 * self.dt:
             raise ValueError(f"checkpoint time step {float(data['dt']):.6g} s differs from this scene's {self.dt:.6g} s")
         records = data["records"]
-        self.state.restore({k: v for k, v in records.items() if not k.startswith("scheme_")})
-        if hasattr(self.scheme, "load_extra_records"):
-            self.scheme.load_extra_records({k[7:]: v for k, v in records.items() if k.startswith("scheme_")})
+        self.state.restore(records)
         self.step_count = int(data["step_count"])
-        self.particle_steps = int(data["particle_steps"])
+        self._particle_steps = int(data["particle_steps"])
+        self._unflushed_steps = 0
         self._pending = []
         self._history_steps = [int(s) for s in data["history_steps"]]
         self._history_chunks = [np.asarray(data["history"], dtype=np.float64).reshape(-1, 4)]

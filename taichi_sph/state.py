@@ -37,6 +37,11 @@ class ParticleState:
         self.spare = ti.Struct.field(RECORD, shape=self.capacity, layout=ti.Layout.SOA)
         self.count = ti.field(ti.i32, shape=())          # live particles (plus freshly spawned)
         self.overflow = ti.field(ti.i32, shape=())       # spawns refused for lack of capacity
+        # the particle balance since load/restore: alive = baseline + spawned - removed (see balance())
+        self.spawned = ti.field(ti.i32, shape=())        # inflow particles created
+        self.removed = ti.field(ti.i32, shape=())        # outflow particles past the removal line
+        self.baseline = 0
+        self.counted_steps = ti.field(ti.i32, shape=())  # sum of count over steps since the last flush
         # per-step scratch, written by the rate loop and read by the integrator
         self.p_over_rho2 = ti.field(ti.f32, shape=self.capacity)
         self.sound = ti.field(ti.f32, shape=self.capacity)
@@ -61,8 +66,26 @@ class ParticleState:
         self.p.rho.from_numpy(rho)
         self.p.rho_prev.from_numpy(rho)
         self.p.kind.from_numpy(kind)
-        self.count[None] = n
+        self._reset_counters(n, int(np.count_nonzero(kind[:n] != DEAD)))
+
+    def _reset_counters(self, count: int, alive: int) -> None:
+        self.count[None] = count
         self.overflow[None] = 0
+        self.spawned[None] = 0
+        self.removed[None] = 0
+        self.counted_steps[None] = 0
+        self.baseline = alive
+
+    @ti.kernel
+    def count_step(self):
+        """counted_steps += count: the particle-step tally, kept on the device (no per-step read)."""
+        self.counted_steps[None] += self.count[None]
+
+    def balance(self, kinds: np.ndarray) -> tuple[int, int]:
+        """(particles alive, particles expected): ``kinds`` of the live records (a snapshot's),
+        expected = the alive count at load/restore + spawned - removed."""
+        alive = int(np.count_nonzero(kinds != DEAD))
+        return alive, self.baseline + int(self.spawned[None]) - int(self.removed[None])
 
     @ti.kernel
     def _health(self, rho0: ti.f32, out: ti.template()):
@@ -104,11 +127,11 @@ class ParticleState:
             if name == "kind":
                 data[n:] = DEAD
             field.from_numpy(data)
-        self.count[None] = n
-        self.overflow[None] = 0
+        self._reset_counters(n, int(np.count_nonzero(np.asarray(records["kind"]) != DEAD)))
 
     def snapshot(self) -> dict[str, np.ndarray]:
-        """Copy the live particles to NumPy (output cadence only)."""
+        """Copy the live particles to NumPy (output cadence only; DEAD ones not yet dropped by
+        the sort included)."""
         n = self.count[None]
         return {name: getattr(self.p, name).to_numpy()[:n] for name in ("x", "v", "rho", "kind")}
 

@@ -3,14 +3,11 @@ import json
 
 import numpy as np
 import pytest
-import taichi as ti
 
 from conftest import small_scene
 
 from taichi_sph.diagnostics import coefficients
-from taichi_sph.neighbours import CellGrid
 from taichi_sph.simulation import Simulation
-from taichi_sph.state import DEAD, FLUID, ParticleState
 from taichi_sph_apps.bench import fit_exponent, plot_scaling, sweep_scene
 from taichi_sph_apps.cli import main
 
@@ -87,41 +84,3 @@ def test_optimised_path_gives_the_same_drag_as_the_plain_one():
     cb = coefficients(hb, scene.fluid.rho0, scene.u_ref, scene.l_ref)["cd"]
     assert np.abs(ca).max() > 0
     np.testing.assert_allclose(ca, cb, rtol=1e-9, atol=1e-12)
-
-
-class _SerialInclusiveScan:
-    """Stands in for PrefixSumExecutor (which refuses the CPU) to test the device-scan epilogue."""
-
-    def __init__(self, n):
-        self.n = n
-
-    def run(self, field):
-        data = field.to_numpy()
-        field.from_numpy(np.cumsum(data).astype(np.int32))
-
-
-def test_device_scan_path_builds_the_same_cells_as_the_serial_scan():
-    rng = np.random.default_rng(5)
-    n, cap = 800, 1000
-    x = rng.uniform(0, 1, (n, 2))
-    kind = np.full(n, FLUID)
-    kind[::9] = DEAD
-    grids, states = [], []
-    for scan in ("serial", "device"):
-        state = ParticleState(cap)
-        state.load(x, np.zeros((n, 2)), np.ones(n), kind)
-        grid = CellGrid((0, 0), (1, 1), 0.1, cap, scan=scan)
-        if scan == "device":
-            grid._executor = _SerialInclusiveScan(grid.n_cells + 1)
-        for _ in range(2):   # the second sort checks that the counts were reset for it
-            grid.sort(state)
-        grids.append(grid)
-        states.append(state)
-    np.testing.assert_array_equal(grids[0].cell_start.to_numpy(), grids[1].cell_start.to_numpy())
-    assert np.count_nonzero(grids[1].cell_count.to_numpy()) == 0
-    assert states[1].count[None] == np.count_nonzero(kind != DEAD)
-    xs = [np.sort(s.p.x.to_numpy()[: s.count[None]], axis=0) for s in states]
-    np.testing.assert_array_equal(xs[0], xs[1])
-    with pytest.raises(ValueError):
-        CellGrid((0, 0), (1, 1), 0.1, cap, scan="gpu")
-    ti.sync()
