@@ -126,9 +126,6 @@ class AccurateScheme(SchemeBase):
         """d rho/dt (continuity plus density diffusion) and the shifting gradient of every fluid
         particle at (x^n, v^n); inflow and outflow particles get the Shepard sums of the fluid."""
         p = ti.static(self.state.p)
-        if ti.static(self.has_inflow):
-            self.open.reset_outlet_mean()
-        ti.loop_config(serialize=self.deterministic)   # the outlet sums in a fixed order
         for i in range(self.state.count[None]):
             zero = ti.math.vec2(0.0, 0.0)
             if p.kind[i] == FLUID:
@@ -249,6 +246,8 @@ class AccurateScheme(SchemeBase):
         """Sort, continuity loop, density update by dt and EOS, dummy walls, momentum loop."""
         self.grid.sort(self.state)
         self.compute_density_rate()
+        if self.has_inflow:
+            self.open.reduce_outlet_mean()
         self.update_density(dt)
         if self.has_boundary and self.dummy:
             self.extrapolate_walls()

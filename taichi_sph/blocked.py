@@ -107,7 +107,8 @@ class BlockedScan:
 
 @ti.data_oriented
 class BlockedSum:
-    """Sum of the first ``count`` entries of a 4-vector f32 field of capacity ``n``, in a fixed
+    """Sum over i < ``count`` of ``value(i)`` (a ``@ti.func`` returning a 4-vector, e.g. a field
+    entry, or zero for particles that do not take part), for up to ``n`` values, in a fixed
     order (blocks of ``BLOCK``, then block totals, level by level): deterministic for a given
     particle order, with no atomics.
 
@@ -117,8 +118,9 @@ class BlockedSum:
     the block size (~1e-5 relative to the sum of magnitudes) instead of with the count.
     """
 
-    def __init__(self, n: int, use_f64: bool = True, block: int = BLOCK):
+    def __init__(self, n: int, value, use_f64: bool = True, block: int = BLOCK):
         self.n = int(n)
+        self.value = value   # one object, so the kernel compiles once
         self.block = int(block)
         self.use_f64 = bool(use_f64)
         self.dtype = ti.f64 if self.use_f64 else ti.f32
@@ -127,19 +129,27 @@ class BlockedSum:
         self.levels = [ti.Vector.field(4, self.dtype, shape=s) for s in self.sizes]
 
     @ti.func
+    def _first_block_sums(self, n_src: ti.i32, dst: ti.template()):
+        for k in range((n_src + self.block - 1) // self.block):
+            total = ti.Vector([0.0, 0.0, 0.0, 0.0], self.dtype)
+            for c in range(k * self.block, ti.min((k + 1) * self.block, n_src)):
+                total += ti.cast(self.value(c), self.dtype)
+            dst[k] = total
+
+    @ti.func
     def _block_sums(self, src: ti.template(), n_src: ti.i32, dst: ti.template()):
         for k in range((n_src + self.block - 1) // self.block):
             total = ti.Vector([0.0, 0.0, 0.0, 0.0], self.dtype)
             for c in range(k * self.block, ti.min((k + 1) * self.block, n_src)):
-                total += ti.cast(src[c], self.dtype)
+                total += src[c]
             dst[k] = total
 
     @ti.kernel
-    def _sum(self, values: ti.template(), count: ti.template(), history: ti.template(), slot: ti.i32):
+    def _sum(self, count: ti.template(), out: ti.template(), slot: ti.i32):
         levels, block, depth = ti.static(self.levels, self.block, self.depth)
         n = ti.min(count[None], self.n)
         if ti.static(depth > 0):
-            self._block_sums(values, n, levels[0])
+            self._first_block_sums(n, levels[0])
             for l in ti.static(range(depth - 1)):
                 n_l = n
                 for _ in ti.static(range(l + 1)):
@@ -155,10 +165,10 @@ class BlockedSum:
                 if ti.static(depth > 0):
                     total += levels[depth - 1][k]
                 else:
-                    total += ti.cast(values[k], self.dtype)
-            history[slot] = total
+                    total += ti.cast(self.value(k), self.dtype)
+            out[slot] = total
 
-    def sum_into(self, values, count, history, slot: int) -> None:
-        """history[slot] = sum of values[0 .. count[None]-1] (``history``: a 4-vector field of
-        this reduction's :attr:`dtype`)."""
-        self._sum(values, count, history, slot)
+    def sum_into(self, count, out, slot: int) -> None:
+        """out[slot] = sum of value(i) for i < count[None] (``out``: a 4-vector field of this
+        reduction's :attr:`dtype`)."""
+        self._sum(count, out, slot)

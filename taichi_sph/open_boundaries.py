@@ -40,6 +40,7 @@ import math
 
 import taichi as ti
 
+from .blocked import BlockedSum
 from .equation_of_state import tait_density, tait_pressure
 from .smoothing import wendland_c2
 from .state import DEAD, FLUID, INFLOW, OUTFLOW
@@ -47,7 +48,7 @@ from .state import DEAD, FLUID, INFLOW, OUTFLOW
 
 @ti.data_oriented
 class OpenBoundaries:
-    def __init__(self, scene, state, outlet: str = "pressure"):
+    def __init__(self, scene, state, outlet: str = "pressure", f64_sums: bool = True):
         if outlet not in ("pressure", "non_reflecting"):
             raise ValueError(f"outlet: {outlet!r} is not one of pressure, non_reflecting")
         self.state = state
@@ -57,8 +58,10 @@ class OpenBoundaries:
         self.c0 = float(scene.c0)
         self.gamma = float(scene.fluid.gamma)
         self.b_tait = float(scene.c0**2 * scene.fluid.rho0 / scene.fluid.gamma)
-        if self.non_reflecting:   # sums over the outflow particles: u, P, count (see reset_outlet_mean)
-            self.outlet_sum = ti.field(ti.f64, shape=3)
+        if self.non_reflecting:   # each outflow particle's (u, P, 1, 0), and their sum (see reduce_outlet_mean)
+            self.outlet_i = ti.Vector.field(4, ti.f32, shape=state.capacity)
+            self.outlet_mean = BlockedSum(state.capacity, self._outlet_value, use_f64=f64_sums)
+            self.outlet_sum = ti.Vector.field(4, self.outlet_mean.dtype, shape=1)
         self.x_outlet = float(scene.domain.length)
         self.x_remove = float(scene.domain.length + scene.outflow.layers * scene.dp)
         self.respawn_shift = float(scene.inflow.layers * scene.dp)
@@ -87,20 +90,29 @@ class OpenBoundaries:
             out.wrho += w * p.rho[j]
 
     @ti.func
-    def reset_outlet_mean(self):
-        """Zero the outlet sums (call at the start of the loop that calls :meth:`add_to_outlet_mean`)."""
+    def add_to_outlet_mean(self, i: ti.i32, w_sum: ti.f32, wv_sum: ti.math.vec2, wrho_sum: ti.f32):
+        """Outflow particle i's extrapolated (u, P, 1, 0), or zero where no fluid is near
+        (non_reflecting only; summed by :meth:`reduce_outlet_mean`)."""
         if ti.static(self.non_reflecting):
-            for k in ti.static(range(3)):
-                self.outlet_sum[k] = 0.0
+            if self.state.p.kind[i] == OUTFLOW:
+                value = ti.math.vec4(0.0, 0.0, 0.0, 0.0)
+                if w_sum > 0.0:
+                    pressure = tait_pressure(wrho_sum / w_sum, self.rho0, self.b_tait, self.gamma)
+                    value = ti.math.vec4(wv_sum.x / w_sum, pressure, 1.0, 0.0)
+                self.outlet_i[i] = value
 
     @ti.func
-    def add_to_outlet_mean(self, i: ti.i32, w_sum: ti.f32, wv_sum: ti.math.vec2, wrho_sum: ti.f32):
-        """Add outflow particle i's extrapolated u and P to the outlet sums (non_reflecting only)."""
-        if ti.static(self.non_reflecting):
-            if self.state.p.kind[i] == OUTFLOW and w_sum > 0.0:
-                self.outlet_sum[0] += ti.f64(wv_sum.x / w_sum)
-                self.outlet_sum[1] += ti.f64(tait_pressure(wrho_sum / w_sum, self.rho0, self.b_tait, self.gamma))
-                self.outlet_sum[2] += 1.0
+    def _outlet_value(self, i: ti.i32) -> ti.math.vec4:
+        value = ti.math.vec4(0.0, 0.0, 0.0, 0.0)
+        if self.state.p.kind[i] == OUTFLOW:
+            value = self.outlet_i[i]
+        return value
+
+    def reduce_outlet_mean(self) -> None:
+        """The outlet sums over the outflow particles (u, P, count), in a fixed order and without
+        atomics; call after the loop that calls :meth:`add_to_outlet_mean` (non_reflecting)."""
+        if self.non_reflecting:
+            self.outlet_mean.sum_into(self.state.count, self.outlet_sum, 0)
 
     @ti.func
     def advance_inflow(self, i: ti.i32, dt: ti.f32, ramp: ti.f32):
@@ -152,9 +164,10 @@ class OpenBoundaries:
             v = wv_sum / w_sum
             rho = self.rho0
             if ti.static(self.non_reflecting):
-                n = ti.max(self.outlet_sum[2], 1.0)
-                u_bar = ti.f32(self.outlet_sum[0] / n)
-                p_bar = ti.f32(self.outlet_sum[1] / n)
+                total = self.outlet_sum[0]
+                n = ti.max(total[2], 1.0)
+                u_bar = ti.f32(total[0] / n)
+                p_bar = ti.f32(total[1] / n)
                 impedance = self.rho0 * self.c0
                 j_out = u_bar + p_bar / impedance
                 j_in = self.u_mean * ramp

@@ -42,7 +42,7 @@ class SchemeBase:
         self.wall_no_slip = has_walls and scene.domain.side_walls == "no_slip"
         self.has_inflow = scene.has_inflow
         self.outlet = outlet
-        self.open = OpenBoundaries(scene, state, outlet=outlet) if self.has_inflow else None
+        self.open = OpenBoundaries(scene, state, outlet=outlet, f64_sums=f64_sums) if self.has_inflow else None
         cap = state.capacity
         if self.has_inflow:   # Shepard sums of the fluid seen by each inflow/outflow particle
             self.open_w = ti.field(ti.f32, shape=cap)
@@ -50,7 +50,7 @@ class SchemeBase:
             self.open_rho = ti.field(ti.f32, shape=cap)
         if self.has_body:   # force on the body from each fluid particle: (Fx, Fy) pressure, (Fx, Fy) viscous
             self.body_force_i = ti.Vector.field(4, ti.f32, shape=cap)
-            self.body_force_sum = BlockedSum(cap, use_f64=f64_sums)
+            self.body_force_sum = BlockedSum(cap, self._body_force_value, use_f64=f64_sums)
 
     def _common_terms(self, boundary: str, outflow: str) -> list[str]:
         """The names of the shared terms this scene compiled in."""
@@ -109,8 +109,12 @@ class SchemeBase:
         so the sum needs no atomics and runs in a fixed order."""
         self.body_force_i[i] = -self.mass * ti.Vector([f_pressure.x, f_pressure.y, f_viscous.x, f_viscous.y])
 
+    @ti.func
+    def _body_force_value(self, i: ti.i32) -> ti.math.vec4:
+        return self.body_force_i[i]
+
     def reduce_body_force(self, history, slot: int) -> None:
         """history[slot] = (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) [N per metre of
         span] of the last rate loop: the per-particle forces summed in a fixed order
         (:class:`taichi_sph.blocked.BlockedSum`)."""
-        self.body_force_sum.sum_into(self.body_force_i, self.state.count, history, slot)
+        self.body_force_sum.sum_into(self.state.count, history, slot)

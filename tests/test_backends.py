@@ -1,0 +1,117 @@
+"""Cross-backend equivalence: every shipped scene, both schemes, a square body and the periodic
+boxes, run for 200 steps at toy size in deterministic mode on Vulkan and on the CPU, must give
+the same particles (counts and kinds), the same state within f32 tolerances and the same force
+on the body. Also the blocked scan against NumPy's cumsum and the blocked sum against NumPy's
+sum on each arch.
+
+Vulkan here is whatever device Taichi opens (Mesa's llvmpipe on CI: ``.ci/run`` installs
+``mesa-vulkan-drivers``). Without a Vulkan device the test skips with the reason, except under
+``CI=true``, where a missing device is a failure. Each arch runs in its own process
+(tests/backend_worker.py), because Taichi initialises once per process.
+
+Tolerances. f32 arithmetic whose order differs between backends (fused multiply-adds, the
+compiler's choices) rounds differently, and particle motion amplifies that. Measured on llvmpipe
+against x64 (2-core Xeon, Taichi 1.7.4), the worst case over every scene but two is 3e-4 dp in
+position, 6e-5 U in velocity, 3e-6 rho0 in density and 2e-5 of the largest body force, so the
+default tolerances are 3e-3 dp, 1e-3 U, 3e-5 rho0 and 2e-4 (STRICT). The paper scheme's
+Taylor-Green box and its square body amplify the rounding much faster (particle disorder of the
+artificial-viscosity scheme, and the Monaghan-Kajtar force at the square's corners): measured
+2e-2 and 4e-2 dp, 1e-2 and 2e-2 U, 4e-4 rho0 and 5e-4 of the force; they get LOOSE tolerances of
+0.1 dp, 0.05 U, 2e-3 rho0 and 5e-3. A lost particle, a wrong scan or a wrong force sum is orders of
+magnitude above either.
+"""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taichi_sph.devices import vulkan_device_taichi_uses, vulkan_devices
+
+sys.path.insert(0, str(Path(__file__).parent))
+from backend_worker import CASES, SCAN_SIZES  # noqa: E402
+
+STRICT = {"x_dp": 3e-3, "v_u": 1e-3, "rho": 3e-5, "force": 2e-4}
+LOOSE = {"x_dp": 0.1, "v_u": 0.05, "rho": 2e-3, "force": 5e-3}
+CHAOTIC = {"taylor_green", "square_paper"}
+WORKER = Path(__file__).parent / "backend_worker.py"
+
+
+def _vulkan_or_skip():
+    device = vulkan_device_taichi_uses(vulkan_devices())
+    if device is None:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("CI=true but no Vulkan device: .ci/run must install mesa-vulkan-drivers libvulkan1")
+        pytest.skip("no Vulkan device (apt-get install mesa-vulkan-drivers libvulkan1 gives one on the CPU)")
+    return device
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Both workers, side by side: {arch: folder}."""
+    _vulkan_or_skip()
+    root = tmp_path_factory.mktemp("backends")
+    procs = {}
+    for arch in ("cpu", "vulkan"):
+        log = open(root / f"{arch}.log", "w")
+        procs[arch] = (subprocess.Popen([sys.executable, str(WORKER), arch, str(root / arch)], stdout=log,
+                                        stderr=subprocess.STDOUT), log)
+    for arch, (proc, log) in procs.items():
+        proc.wait(timeout=1200)
+        log.close()
+        assert proc.returncode == 0, f"{arch} worker failed:\n" + (root / f"{arch}.log").read_text()[-3000:]
+    return {arch: root / arch for arch in procs}
+
+
+def match(xa, xb, period):
+    """Index into xb of the nearest particle to each of xa (minimum image on periodic axes)."""
+    out = np.empty(len(xa), dtype=np.int64)
+    dist = np.empty(len(xa))
+    for start in range(0, len(xa), 512):
+        d = xa[start:start + 512, None, :].astype(np.float64) - xb[None, :, :]
+        for a in range(2):
+            if period[a] > 0:
+                d[..., a] -= period[a] * np.round(d[..., a] / period[a])
+        r = np.hypot(d[..., 0], d[..., 1])
+        out[start:start + 512] = np.argmin(r, axis=1)
+        dist[start:start + 512] = r[np.arange(len(r)), out[start:start + 512]]
+    return out, dist
+
+
+def test_device_is_vulkan_on_the_device_it_names(runs):
+    device = json.loads((runs["vulkan"] / "primitives.json").read_text())["device"]
+    assert device["arch"] == "vulkan" and device["name"] == _vulkan_or_skip().name
+
+
+@pytest.mark.parametrize("arch", ["cpu", "vulkan"])
+def test_blocked_scan_and_sum_match_numpy(runs, arch):
+    data = json.loads((runs[arch] / "primitives.json").read_text())
+    assert data["scan"] == {str(n): 0 for n in SCAN_SIZES}     # wrong entries per size
+    assert data["sum"]["f64"] < 1e-12
+    assert data["sum"]["f32"] < 1e-6                            # the f32 tree, relative to sum |v|
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_vulkan_matches_cpu(runs, case):
+    a = np.load(runs["cpu"] / f"{case}.npz")
+    b = np.load(runs["vulkan"] / f"{case}.npz")
+    assert int(a["steps"]) == int(b["steps"]) == 200
+    assert int(a["alive"]) == int(a["expected"]) and int(b["alive"]) == int(b["expected"])
+    np.testing.assert_array_equal(np.bincount(a["kind"], minlength=6), np.bincount(b["kind"], minlength=6))
+    dp, u, rho0, period = float(a["dp"]), float(a["u_ref"]), float(a["rho0"]), a["period"]
+    tol = LOOSE if case in CHAOTIC else STRICT
+    for kind in np.unique(a["kind"]):
+        ia, ib = np.flatnonzero(a["kind"] == kind), np.flatnonzero(b["kind"] == kind)
+        j, dist = match(a["x"][ia], b["x"][ib], period)
+        assert len(np.unique(j)) == len(ia), f"kind {kind}: the nearest-particle matching is not one to one"
+        assert dist.max() < tol["x_dp"] * dp, f"kind {kind}: a particle {dist.max() / dp:.3g} dp apart"
+        assert np.abs(a["v"][ia] - b["v"][ib][j]).max() < tol["v_u"] * u
+        assert np.abs(a["rho"][ia] - b["rho"][ib][j]).max() < tol["rho"] * rho0
+    if len(a["fx"]):
+        scale = max(np.abs(a["fx"]).max(), np.abs(a["fy"]).max())
+        assert scale > 0
+        assert np.abs(a["fx"] - b["fx"]).max() < tol["force"] * scale
+        assert np.abs(a["fy"] - b["fy"]).max() < tol["force"] * scale
