@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from taichi_sph.runtime import device_summary
+
 from .machine import machine_info
 
 PAPER_START = {"start.damping_steps": "200", "start.ramp_steps": "2000"}   # bench start-up only
@@ -312,7 +314,8 @@ def run_bench(arch: str, particles: list[int] | None, steps: int | None, warmup:
         "optimised": optimised,
         "scheme": scheme,
         "kernel_profiler": bool(taichi_status().get("kernel_profiler")),
-        "machine": {**machine_info(), "gpu": gpu_name(arch), "load_average_start": load_start,
+        "machine": {**machine_info(), "gpu": gpu_name(arch), "device": device_summary(),
+                    "load_average_start": load_start,
                     "load_average_end": load_average()},
         "ms_per_step": main["ms_per_step"],
         "particle_steps_per_second": main["particle_steps_per_second"],

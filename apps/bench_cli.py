@@ -51,8 +51,11 @@ def main_bench(args) -> int:
     from taichi_sph.runtime import init_taichi, taichi_status
     try:
         # the per-kernel split needs the profiler, which only ti.init can switch on; in a process
-        # that already initialised Taichi (the tests) the breakdown is left out
-        arch = init_taichi(args.arch, kernel_profiler=not taichi_status())
+        # that already initialised Taichi (the tests) the breakdown is left out. Taichi 1.7's
+        # profiler exists for the CPU and CUDA only: with it on, a Vulkan run segfaults (measured)
+        from taichi_sph.devices import best_device
+        target = best_device().arch if args.arch == "auto" else args.arch
+        arch = init_taichi(args.arch, kernel_profiler=not taichi_status() and target in ("cpu", "cuda"))
     except (RuntimeError, ValueError) as exc:
         return fail(str(exc))
     print(f"taichi-sph bench: arch = {arch}", file=sys.stderr, flush=True)

@@ -1,8 +1,16 @@
-"""The live view: the flow in a ti.GUI window as it runs, with C_D and C_L plotted live.
+"""The live view: the flow in a ti.GUI window as it runs.
 
-Each window frame advances the simulation ``every`` steps (unless paused) and shows the same
-picture the off-screen renderer draws (:class:`taichi_sph_apps.render.FrameRenderer`, with its
-forces panel), so the drawing code is one and is tested off-screen. Keys:
+Each window frame advances the simulation ``every`` steps (unless paused) and draws the flow:
+
+- ``draw="device"`` (the default of ``taichi-sph view``): :class:`DeviceFrame` bins the particles
+  and paints the field and its arrows with Taichi kernels on the simulation's own device; only
+  the image reaches the window, never the particles, and no matplotlib runs in the loop; the
+  time, C_D and the keys are written over it with ti.GUI's text;
+- ``draw="matplotlib"``: the off-screen renderer's publication-quality frame
+  (:class:`taichi_sph_apps.render.FrameRenderer`, with its forces panel), at the cost of a copy
+  of every particle and a matplotlib draw per frame.
+
+Keys:
 
 - ``space``: pause / run;
 - ``s`` or ``->``: advance ``every`` steps once (while paused);
@@ -25,6 +33,7 @@ import numpy as np
 from .render import FIELDS, FRAME_SIZE, FrameRenderer, current_cd
 
 KEYS_HELP = "space pause/run   s step   f field   q quit"
+DRAWS = ("device", "matplotlib")
 
 
 def display_problem() -> str | None:
@@ -68,24 +77,33 @@ class LiveView:
     """
 
     def __init__(self, sim, field: str = "velocity", every: int = 50, show_gui: bool = True,
-                 size: tuple[int, int] = FRAME_SIZE):
-        """Open the window (``show_gui``) or the off-screen canvas for ``sim``, ``every`` steps a frame."""
+                 size: tuple[int, int] = FRAME_SIZE, draw: str = "matplotlib"):
+        """Open the window (``show_gui``) or the off-screen canvas for ``sim``, ``every`` steps a
+        frame, drawn on the device (``draw="device"``) or by matplotlib."""
         import taichi as ti
 
         if field not in FIELDS:
             raise ValueError(f"--field: {field!r} is not one of {', '.join(FIELDS)}")
         if every < 1:
             raise ValueError(f"--every: must be >= 1, got {every}")
-        self.sim, self.field, self.every, self.size = sim, field, int(every), size
+        if draw not in DRAWS:
+            raise ValueError(f"--draw: {draw!r} is not one of {', '.join(DRAWS)}")
+        self.sim, self.field, self.every, self.size, self.draw_mode = sim, field, int(every), size, draw
+        self.device_frame = None
+        if draw == "device":
+            from .device_frame import DeviceFrame
+            self.device_frame = DeviceFrame(sim, size)
         self.paused = False
         self.running = True
         self.frames = 0
         self.message = ""
         self._step_once = False
         self._renderers: dict[str, FrameRenderer] = {}
+        from .headless import StabilityMonitor
+        self.monitor = StabilityMonitor(sim)   # one monitor for the whole view: its warnings add up
         self._last_frame_step = 0
         self._next_check = self._check_every()
-        width, height = self.renderer().size
+        width, height = (self.device_frame.width, self.device_frame.height) if self.device_frame else self.renderer().size
         self.gui = ti.GUI(f"taichi-sph view: {sim.scene.name}", res=(width, height), show_gui=show_gui,
                           background_color=0xFFFFFF)
         self.total_steps = int(np.ceil(sim.scene.t_end / sim.dt - 1e-9))
@@ -117,7 +135,7 @@ class LiveView:
     def advance(self) -> None:
         """Advance ``every`` steps (or up to ``t_end``) and run the divergence check on its
         schedule; a diverged or finished run pauses with the reason in ``message``."""
-        from .headless import Diverged, check_state
+        from .headless import Diverged
         sim = self.sim
         if sim.step_count >= self.total_steps:
             self.paused, self.message = True, f"reached t_end = {sim.scene.t_end:g} s"
@@ -129,7 +147,7 @@ class LiveView:
                 sim.run_steps(stop - sim.step_count)
                 if sim.step_count == self._next_check:
                     self._next_check += self._check_every()
-                    check_state(sim)
+                    self.monitor.check()
         except Diverged as exc:
             self.paused, self.message = True, f"diverged: {exc}"
         if sim.step_count >= self.total_steps and not self.message:
@@ -148,6 +166,29 @@ class LiveView:
             raise RuntimeError(f"frame size {frame.shape[1::-1]} differs from the window {self.gui.res}")
         return frame
 
+    def arrow_magnification(self) -> float:
+        """Arrow scale while the inflow ramps up (the device frame does not read the particles
+        back to measure the speed): 0.5 / ramp below a ramp of 0.5, at most 20; 1 after."""
+        from taichi_sph.open_boundaries import ramp_factor
+        st = self.sim.scene.start
+        if not self.sim.scene.has_inflow:
+            return 1.0
+        ramp = ramp_factor(self.sim.step_count, st.damping_steps, st.ramp_steps, st.ramp_shape)
+        return 1.0 if ramp >= 0.5 else min(20.0, 0.5 / max(ramp, 0.025))
+
+    def draw_device(self):
+        """Draw on the device and write the caption; returns the image field (not copied)."""
+        sim = self.sim
+        cd, _ = current_cd(sim, self._last_frame_step)
+        self._last_frame_step = sim.step_count
+        magnify = self.arrow_magnification()
+        image = self.device_frame.draw(self.field, magnify)
+        state = "paused" if self.paused else "running"
+        self.caption = (f"t = {sim.time:.2f} s   step {sim.step_count}   C_D = {'n/a' if cd is None else f'{cd:.3f}'}"
+                        f"   {self.field}" + (f"   arrows x{magnify:.1f}" if magnify != 1.0 else "")
+                        + f"   {state}{': ' + self.message if self.message else ''}")
+        return image
+
     def frame(self, save_to: str | None = None) -> np.ndarray:
         """One window frame: read the keys, advance unless paused, draw and show (or, off-screen,
         write the window's image to ``save_to``)."""
@@ -161,8 +202,14 @@ class LiveView:
         if not self.paused or self._step_once:
             self._step_once = False
             self.advance()
-        image = self.draw()
-        self.gui.set_image(to_gui_image(image))
+        if self.device_frame is not None:
+            image = self.draw_device()
+            self.gui.set_image(image)
+            self.gui.text(self.caption, pos=(0.01, 0.99), font_size=16, color=0x000000)
+            self.gui.text(KEYS_HELP, pos=(0.01, 0.05), font_size=14, color=0x000000)
+        else:
+            image = self.draw()
+            self.gui.set_image(to_gui_image(image))
         self.gui.show(save_to)
         self.frames += 1
         return image

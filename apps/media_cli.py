@@ -5,7 +5,9 @@
 runs the scene off-screen and writes frames, animations, ``summary.json`` and ``forces.csv``.
 
 ``taichi-sph view [SCENE.toml] [--set ...] [--arch ...] [--every N] [--field F] [--frames N]``
-opens a ti.GUI window. Exit status: 0 after quitting; 1 when there is no display (one line on
+opens a ti.GUI window (with no scene: assets/scenes/view_shedding.toml, shedding at Re 100 with
+the accurate scheme), drawn on the device by default (``--draw matplotlib``: the render frame).
+Exit status: 0 after quitting; 1 when there is no display (one line on
 stderr suggests ``render``); 2 for bad input, as ``run``; 3 when a render run diverged.
 
 Only light modules are imported here, so parsing never starts Taichi.
@@ -18,12 +20,13 @@ from pathlib import Path
 from taichi_sph.devices import ARCHES
 from taichi_sph.scene import SceneError, load_scene, parse_overrides
 
+VIEW_SCENE = str(Path(__import__("taichi_sph_scenes").__file__).resolve().parent / "view_shedding.toml")
 FIELD_CHOICES = ("velocity", "speed", "vorticity", "pressure")   # = render.FIELDS (a test checks)
 
 
-def _scene_arguments(parser) -> None:
+def _scene_arguments(parser, default: str = "the paper's cylinder case") -> None:
     """The scene, ``--set`` and ``--arch`` arguments, as ``run`` has them."""
-    parser.add_argument("scene", nargs="?", help="scene TOML (default: the paper's cylinder case)")
+    parser.add_argument("scene", nargs="?", help=f"scene TOML (default: {default})")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene key, e.g. --set re=100 --set dp=0.025")
     parser.add_argument("--arch", default="auto", choices=ARCHES)
@@ -48,7 +51,11 @@ def add_render_parser(sub) -> None:
 def add_view_parser(sub) -> None:
     """Add the ``view`` subcommand to the subparsers ``sub``."""
     p = sub.add_parser("view", help="show the flow live in a window (needs a display)")
-    _scene_arguments(p)
+    _scene_arguments(p, "shedding at Re 100 with the accurate scheme, assets/scenes/view_shedding.toml")
+    p.set_defaults(default_scene=VIEW_SCENE)
+    p.add_argument("--draw", default="device", choices=("device", "matplotlib"),
+                   help="device: drawn by Taichi kernels where the simulation runs (default, fast); "
+                        "matplotlib: the render command's frame with the forces panel")
     p.add_argument("--every", type=int, default=50, metavar="N", help="steps per window frame (default 50)")
     p.add_argument("--field", default="velocity", choices=FIELD_CHOICES, help="field shown first")
     p.add_argument("--frames", type=int, default=0, metavar="N",
@@ -63,7 +70,7 @@ def _error(message: str) -> int:
 
 def _load(args):
     """The scene of ``args`` with its geometry checked before Taichi starts (SceneError/ValueError)."""
-    scene = load_scene(args.scene, parse_overrides(args.overrides))
+    scene = load_scene(args.scene or getattr(args, "default_scene", None), parse_overrides(args.overrides))
     from taichi_sph.geometry import build_layout
     build_layout(scene)
     return scene
@@ -138,7 +145,7 @@ def main_view(args) -> int:
     from .live_view import LiveView
     sim = Simulation(scene)
     try:
-        view = LiveView(sim, args.field, args.every, show_gui=True)
+        view = LiveView(sim, args.field, args.every, show_gui=True, draw=args.draw)
     except RuntimeError as exc:    # the window could not be made after all
         print(no_display.format(str(exc).splitlines()[0][:120]), file=sys.stderr)
         return 1

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taichi_sph.devices import vulkan_device_taichi_uses, vulkan_devices
+from taichi_sph.devices import cuda_devices, vulkan_device_taichi_uses, vulkan_devices
 
 sys.path.insert(0, str(Path(__file__).parent))
 from backend_worker import CASES, SCAN_SIZES  # noqa: E402
@@ -38,9 +38,16 @@ STRICT = {"x_dp": 3e-3, "v_u": 1e-3, "rho": 3e-5, "force": 2e-4}
 LOOSE = {"x_dp": 0.1, "v_u": 0.05, "rho": 2e-3, "force": 5e-3}
 CHAOTIC = {"taylor_green", "square_paper"}
 WORKER = Path(__file__).parent / "backend_worker.py"
+# the arch compared with the CPU: vulkan (CI), or cuda on a GPU machine (scripts/gpu_check.sh)
+OTHER = os.environ.get("TAICHI_SPH_EQUIV_ARCH", "vulkan")
 
 
-def _vulkan_or_skip():
+def _device_or_skip():
+    if OTHER == "cuda":
+        found = cuda_devices()
+        if not found:
+            pytest.skip("TAICHI_SPH_EQUIV_ARCH=cuda but no CUDA device")
+        return found[0]
     device = vulkan_device_taichi_uses(vulkan_devices())
     if device is None:
         if os.environ.get("CI", "").lower() == "true":
@@ -52,10 +59,10 @@ def _vulkan_or_skip():
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """Both workers, side by side: {arch: folder}."""
-    _vulkan_or_skip()
+    _device_or_skip()
     root = tmp_path_factory.mktemp("backends")
     procs = {}
-    for arch in ("cpu", "vulkan"):
+    for arch in ("cpu", OTHER):
         log = open(root / f"{arch}.log", "w")
         procs[arch] = (subprocess.Popen([sys.executable, str(WORKER), arch, str(root / arch)], stdout=log,
                                         stderr=subprocess.STDOUT), log)
@@ -81,12 +88,12 @@ def match(xa, xb, period):
     return out, dist
 
 
-def test_device_is_vulkan_on_the_device_it_names(runs):
-    device = json.loads((runs["vulkan"] / "primitives.json").read_text())["device"]
-    assert device["arch"] == "vulkan" and device["name"] == _vulkan_or_skip().name
+def test_the_other_arch_runs_on_the_device_it_names(runs):
+    device = json.loads((runs[OTHER] / "primitives.json").read_text())["device"]
+    assert device["arch"] == OTHER and device["name"] == _device_or_skip().name
 
 
-@pytest.mark.parametrize("arch", ["cpu", "vulkan"])
+@pytest.mark.parametrize("arch", ["cpu", OTHER])
 def test_blocked_scan_and_sum_match_numpy(runs, arch):
     data = json.loads((runs[arch] / "primitives.json").read_text())
     assert data["scan"] == {str(n): 0 for n in SCAN_SIZES}     # wrong entries per size
@@ -97,7 +104,7 @@ def test_blocked_scan_and_sum_match_numpy(runs, arch):
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_vulkan_matches_cpu(runs, case):
     a = np.load(runs["cpu"] / f"{case}.npz")
-    b = np.load(runs["vulkan"] / f"{case}.npz")
+    b = np.load(runs[OTHER] / f"{case}.npz")
     assert int(a["steps"]) == int(b["steps"]) == 200
     assert int(a["alive"]) == int(a["expected"]) and int(b["alive"]) == int(b["expected"])
     np.testing.assert_array_equal(np.bincount(a["kind"], minlength=6), np.bincount(b["kind"], minlength=6))
