@@ -29,8 +29,31 @@ def add_bench_parser(sub) -> None:
                    help="time-per-step plot (PNG; default: beside --json when the sweep has two or more sizes)")
     p.add_argument("--scheme", default="paper", choices=("paper", "accurate"),
                    help="numerical scheme to time (the accurate scheme walks the neighbours twice per step)")
+    p.add_argument("--view", action="store_true",
+                   help="time one live-view frame instead, drawn on the device against the matplotlib frame "
+                        "(at each --particles, default 33000 and 1000000)")
+    p.add_argument("--frames", type=int, default=10, help="timed frames per case of --view (default 10)")
     p.add_argument("--reference", action="store_true",
                    help="time the plain (unfused) kernel sequence instead of the optimised path")
+
+
+def _main_view_bench(args, arch: str) -> int:
+    from .bench import BenchError
+    from .view_bench import format_view_report, run_view_bench
+    if args.frames < 1:
+        print(f"taichi-sph: error: --frames: must be at least 1, got {args.frames}", file=sys.stderr)
+        return 2
+    try:
+        report = run_view_bench(arch, args.particles or [33_000, 1_000_000], args.frames, stream=sys.stderr)
+    except (BenchError, ValueError) as exc:
+        print(f"taichi-sph: error: {exc}", file=sys.stderr)
+        return 2
+    print(format_view_report(report))
+    if args.json is not None:
+        from .outputs import write_json
+        write_json(args.json, report)
+        print(f"wrote {args.json}")
+    return 0
 
 
 def main_bench(args) -> int:
@@ -59,6 +82,8 @@ def main_bench(args) -> int:
     except (RuntimeError, ValueError) as exc:
         return fail(str(exc))
     print(f"taichi-sph bench: arch = {arch}", file=sys.stderr, flush=True)
+    if args.view:
+        return _main_view_bench(args, arch)
     try:
         report = run_bench(arch, args.particles, args.steps, args.warmup, optimised=not args.reference,
                            stream=sys.stderr, paper=True if args.paper else None, scheme=args.scheme)

@@ -13,11 +13,12 @@ Tolerances. f32 arithmetic whose order differs between backends (fused multiply-
 compiler's choices) rounds differently, and particle motion amplifies that. Measured on llvmpipe
 against x64 (2-core Xeon, Taichi 1.7.4), the worst case over every scene but two is 3e-4 dp in
 position, 6e-5 U in velocity, 3e-6 rho0 in density and 2e-5 of the largest body force, so the
-default tolerances are 3e-3 dp, 1e-3 U, 3e-5 rho0 and 2e-4 (STRICT). The paper scheme's
-Taylor-Green box and its square body amplify the rounding much faster (particle disorder of the
-artificial-viscosity scheme, and the Monaghan-Kajtar force at the square's corners): measured
-2e-2 and 4e-2 dp, 1e-2 and 2e-2 U, 4e-4 rho0 and 5e-4 of the force; they get LOOSE tolerances of
-0.1 dp, 0.05 U, 2e-3 rho0 and 5e-3. A lost particle, a wrong scan or a wrong force sum is orders of
+default tolerances are 3e-3 dp, 1e-3 U, 3e-5 rho0 and 2e-4 (STRICT). Three cases amplify the
+rounding much faster: the Taylor-Green boxes (a decaying vortex lattice with no walls or inlet to
+keep the particles ordered; measured 2e-2 dp and 2e-2 U with the paper scheme, 6e-3 dp and 4e-3 U
+with the accurate one, 2e-4 rho0) and the paper scheme's square body (the Monaghan-Kajtar force at
+the corners; 4e-2 dp, 1e-2 U, 4e-4 rho0, 5e-4 of the force). They get LOOSE tolerances of 0.1 dp,
+0.05 U, 2e-3 rho0 and 5e-3. A lost particle, a wrong scan or a wrong force sum is orders of
 magnitude above either.
 """
 import json
@@ -36,7 +37,7 @@ from backend_worker import CASES, SCAN_SIZES  # noqa: E402
 
 STRICT = {"x_dp": 3e-3, "v_u": 1e-3, "rho": 3e-5, "force": 2e-4}
 LOOSE = {"x_dp": 0.1, "v_u": 0.05, "rho": 2e-3, "force": 5e-3}
-CHAOTIC = {"taylor_green", "square_paper"}
+CHAOTIC = {"taylor_green", "taylor_green_accurate", "square_paper"}
 WORKER = Path(__file__).parent / "backend_worker.py"
 # the arch compared with the CPU: vulkan (CI), or cuda on a GPU machine (scripts/gpu_check.sh)
 OTHER = os.environ.get("TAICHI_SPH_EQUIV_ARCH", "vulkan")
