@@ -34,6 +34,7 @@ from .render import FIELDS, FRAME_SIZE, FrameRenderer, current_cd
 
 KEYS_HELP = "space pause/run   s step   f field   q quit"
 DRAWS = ("device", "matplotlib")
+WINDOWS = ("gui", "ggui")
 
 
 def display_problem() -> str | None:
@@ -77,9 +78,11 @@ class LiveView:
     """
 
     def __init__(self, sim, field: str = "velocity", every: int = 50, show_gui: bool = True,
-                 size: tuple[int, int] = FRAME_SIZE, draw: str = "matplotlib"):
+                 size: tuple[int, int] = FRAME_SIZE, draw: str = "matplotlib", window: str = "gui"):
         """Open the window (``show_gui``) or the off-screen canvas for ``sim``, ``every`` steps a
-        frame, drawn on the device (``draw="device"``) or by matplotlib."""
+        frame, drawn on the device (``draw="device"``) or by matplotlib. ``window``: "gui"
+        (ti.GUI, any X11 display) or "ggui" (Taichi's Vulkan window ``ti.ui.Window``, as Taichi's
+        own examples use; needs a Vulkan device and ``draw="device"``)."""
         import taichi as ti
 
         if field not in FIELDS:
@@ -88,6 +91,10 @@ class LiveView:
             raise ValueError(f"--every: must be >= 1, got {every}")
         if draw not in DRAWS:
             raise ValueError(f"--draw: {draw!r} is not one of {', '.join(DRAWS)}")
+        if window not in WINDOWS:
+            raise ValueError(f"--window: {window!r} is not one of {', '.join(WINDOWS)}")
+        if window == "ggui" and draw != "device":
+            raise ValueError("--window ggui shows the device frame: use it with --draw device")
         self.sim, self.field, self.every, self.size, self.draw_mode = sim, field, int(every), size, draw
         self.device_frame = None
         if draw == "device":
@@ -104,8 +111,14 @@ class LiveView:
         self._last_frame_step = 0
         self._next_check = self._check_every()
         width, height = (self.device_frame.width, self.device_frame.height) if self.device_frame else self.renderer().size
-        self.gui = ti.GUI(f"taichi-sph view: {sim.scene.name}", res=(width, height), show_gui=show_gui,
-                          background_color=0xFFFFFF)
+        title = f"taichi-sph view: {sim.scene.name}"
+        self.ggui = None
+        if window == "ggui":
+            self.ggui = ti.ui.Window(title, res=(width, height), show_window=show_gui, vsync=False)
+            self.canvas = self.ggui.get_canvas()
+            self.gui = None
+        else:
+            self.gui = ti.GUI(title, res=(width, height), show_gui=show_gui, background_color=0xFFFFFF)
         self.total_steps = int(np.ceil(sim.scene.t_end / sim.dt - 1e-9))
 
     @staticmethod
@@ -162,7 +175,7 @@ class LiveView:
         note = f"{state}{': ' + self.message if self.message else ''}   |   {KEYS_HELP}"
         renderer = self.renderer()
         frame = renderer.draw(sim.snapshot(), sim.time, sim.step_count, cd, history, note)
-        if frame.shape[1::-1] != tuple(self.gui.res):   # a field switch never changes the size
+        if frame.shape[1::-1] != tuple(self.gui.res):    # a field switch never changes the size
             raise RuntimeError(f"frame size {frame.shape[1::-1]} differs from the window {self.gui.res}")
         return frame
 
@@ -193,15 +206,28 @@ class LiveView:
         """One window frame: read the keys, advance unless paused, draw and show (or, off-screen,
         write the window's image to ``save_to``)."""
         import taichi as ti
-        for event in self.gui.get_events(ti.GUI.PRESS):
+        window = self.ggui if self.ggui is not None else self.gui
+        for event in window.get_events(ti.GUI.PRESS if self.ggui is None else ti.ui.PRESS):
             self.handle_key(event.key)
-        if not self.gui.running:
+        if not window.running:
             self.running = False
         if not self.running:
             return np.zeros((0, 0, 3), np.uint8)
         if not self.paused or self._step_once:
             self._step_once = False
             self.advance()
+        if self.ggui is not None:
+            image = self.draw_device()
+            self.canvas.set_image(image)
+            panel = self.ggui.get_gui()
+            with panel.sub_window("taichi-sph", 0.0, 0.0, 0.6, 0.12):
+                panel.text(self.caption)
+                panel.text(KEYS_HELP)
+            if save_to is not None:
+                self.ggui.save_image(save_to)
+            self.ggui.show()
+            self.frames += 1
+            return image
         if self.device_frame is not None:
             image = self.draw_device()
             self.gui.set_image(image)
@@ -235,6 +261,9 @@ class LiveView:
 
     def close(self) -> None:
         """Close the window."""
-        if self.gui.running:
+        if self.ggui is not None:
+            if self.ggui.running:
+                self.ggui.destroy()
+        elif self.gui.running:
             self.gui.close()
         self.running = False

@@ -56,6 +56,8 @@ def add_view_parser(sub) -> None:
     p.add_argument("--draw", default="device", choices=("device", "matplotlib"),
                    help="device: drawn by Taichi kernels where the simulation runs (default, fast); "
                         "matplotlib: the render command's frame with the forces panel")
+    p.add_argument("--window", default="gui", choices=("gui", "ggui"),
+                   help="gui: ti.GUI (any X11 display, default); ggui: Taichi's Vulkan window (needs a Vulkan device)")
     p.add_argument("--every", type=int, default=50, metavar="N", help="steps per window frame (default 50)")
     p.add_argument("--field", default="velocity", choices=FIELD_CHOICES, help="field shown first")
     p.add_argument("--frames", type=int, default=0, metavar="N",
@@ -128,6 +130,8 @@ def main_view(args) -> int:
             raise ValueError(f"--every: must be >= 1, got {args.every}")
         if args.frames < 0:
             raise ValueError(f"--frames: must be >= 0, got {args.frames}")
+        if args.window == "ggui" and args.draw != "device":
+            raise ValueError("--window ggui shows the device frame: use it with --draw device")
     except (SceneError, ValueError) as exc:
         return _error(exc)
     from .live_view import display_problem
@@ -145,7 +149,7 @@ def main_view(args) -> int:
     from .live_view import LiveView
     sim = Simulation(scene)
     try:
-        view = LiveView(sim, args.field, args.every, show_gui=True, draw=args.draw)
+        view = LiveView(sim, args.field, args.every, show_gui=True, draw=args.draw, window=args.window)
     except RuntimeError as exc:    # the window could not be made after all
         print(no_display.format(str(exc).splitlines()[0][:120]), file=sys.stderr)
         return 1

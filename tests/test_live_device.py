@@ -66,17 +66,24 @@ def _xvfb(display: int):
 
 
 @pytest.mark.skipif(shutil.which("Xvfb") is None, reason="Xvfb not installed (apt-get install xvfb)")
-def test_real_window_under_xvfb_shows_the_device_frame(tmp_path):
+@pytest.mark.parametrize("window", ["gui", "ggui"])
+def test_real_window_under_xvfb_shows_the_device_frame(tmp_path, window):
     """A screenshot of the window (XGetImage of the root window) holds the off-screen frame, pixel
-    for pixel, except where the caption text is written over it."""
+    for pixel, except where the caption text is written over it: ti.GUI, and GGUI (Taichi's
+    Vulkan window) where a Vulkan device exists; the simulation runs on Vulkan when it can."""
     from taichi_sph.devices import vulkan_device_taichi_uses, vulkan_devices
-    arch = "vulkan" if vulkan_device_taichi_uses(vulkan_devices()) else "cpu"
+    has_vulkan = vulkan_device_taichi_uses(vulkan_devices()) is not None
+    if window == "ggui" and not has_vulkan:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("CI=true but no Vulkan device for GGUI")
+        pytest.skip("GGUI needs a Vulkan device (apt-get install mesa-vulkan-drivers libvulkan1)")
+    arch = "vulkan" if has_vulkan else "cpu"
     display = 90 + os.getpid() % 100
     server = _xvfb(display)
     try:
         env = {**os.environ, "DISPLAY": f":{display}"}
         out = tmp_path / "window.npz"
-        proc = subprocess.run([sys.executable, str(Path(__file__).parent / "window_worker.py"), arch, str(out)],
+        proc = subprocess.run([sys.executable, str(Path(__file__).parent / "window_worker.py"), arch, str(out), window],
                               capture_output=True, text=True, timeout=300, env=env)
         assert proc.returncode == 0, proc.stderr[-2000:]
     finally:
@@ -89,6 +96,6 @@ def test_real_window_under_xvfb_shows_the_device_frame(tmp_path):
     top, left = lit.min(axis=0)
     window = screen[top:top + h, left:left + w]
     assert window.shape == frame.shape
-    body = slice(int(0.08 * h), int(0.92 * h))                   # the caption and key lines are text
+    body = slice(int(0.15 * h), int(0.92 * h))                   # the caption and key lines are text
     same = np.all(np.abs(window[body].astype(int) - frame[body].astype(int)) <= 2, axis=-1)
     assert same.mean() > 0.97, f"only {same.mean():.1%} of the window matches the off-screen frame"

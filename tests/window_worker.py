@@ -2,7 +2,7 @@
 screenshot of the X root window through libX11 (XGetImage) and saves it with the off-screen frame
 (used by tests/test_live_device.py under Xvfb).
 
-    python tests/window_worker.py ARCH OUT.npz
+    python tests/window_worker.py ARCH OUT.npz [gui|ggui]
 """
 import ctypes
 import ctypes.util
@@ -46,7 +46,7 @@ def screenshot() -> np.ndarray:
     return pixels[..., 2::-1].copy()
 
 
-def main(arch: str, out: str) -> int:
+def main(arch: str, out: str, window: str = "gui") -> int:
     from taichi_sph.runtime import init_taichi
     init_taichi(arch)
     from taichi_sph.scene import load_scene
@@ -55,7 +55,7 @@ def main(arch: str, out: str) -> int:
     scene = load_scene(None, {"scheme": "accurate", "dp": "0.05", "start.damping_steps": "10",
                               "start.ramp_steps": "100", "t_end": "5"})
     sim = Simulation(scene)
-    view = LiveView(sim, "velocity", every=40, show_gui=True, draw="device")
+    view = LiveView(sim, "velocity", every=40, show_gui=True, draw="device", window=window)
     for _ in range(4):
         view.frame()         # the last one stays on screen (a second show would clear the canvas)
     shot = screenshot()
@@ -66,4 +66,4 @@ def main(arch: str, out: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(*sys.argv[1:3]))
+    sys.exit(main(*sys.argv[1:4]))
