@@ -8,7 +8,7 @@ import taichi as ti
 from .equation_of_state import tait_pressure, tait_sound_speed
 from .blocked import BlockedSum
 from .open_boundaries import OpenBoundaries
-from .state import INFLOW, OUTFLOW, is_fluid_like
+from .state import FLUID, INFLOW, OUTFLOW, is_fluid_like
 
 
 @ti.data_oriented
@@ -111,7 +111,14 @@ class SchemeBase:
 
     @ti.func
     def _body_force_value(self, i: ti.i32) -> ti.math.vec4:
-        return self.body_force_i[i]
+        """Particle i's force on the body, for the sum. Only fluid particles count: the slots the
+        inflow spawned into after the rate loop (INFLOW) still hold the values of earlier
+        occupants, and only fluid particles feel the body (a fluid particle that entered the
+        outflow zone in the update is at the outlet, far from any body)."""
+        value = ti.math.vec4(0.0, 0.0, 0.0, 0.0)
+        if self.state.p.kind[i] == FLUID:
+            value = self.body_force_i[i]
+        return value
 
     def reduce_body_force(self, history, slot: int) -> None:
         """history[slot] = (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) [N per metre of

@@ -1,0 +1,32 @@
+"""Regression of the drag and lift at toy size, both schemes, deterministic mode: a change that
+moves the drag fails here. The stored values were produced by this very setup (the paper's
+channel at dp = 0.05, 40 damping and 800 ramp steps, 600 steps) at commit 419fed6 and again after
+the GPU-path changes (the blocked scan and the fixed-order force sums), which moved C_D by less
+than 4e-6 relative; they are a record of the code, not a validation (see assets/validation/).
+
+Tolerances: C_D (mean of the last 100 steps) within 1e-4 relative, so that rounding differences
+between CPUs (vector widths, fused multiply-adds) pass while a 0.1 % change of a constant fails;
+the C_L rms, which is rounding noise at this symmetric start, below 1e-2 for the paper scheme
+and 1e-3 for the accurate one.
+"""
+import numpy as np
+import pytest
+
+from conftest import small_scene
+
+STORED_CD = {"paper": 2.4511537, "accurate": 3.4415309}
+CL_RMS_BELOW = {"paper": 1e-2, "accurate": 1e-3}
+
+
+@pytest.mark.parametrize("scheme", ["paper", "accurate"])
+def test_drag_and_lift_at_toy_size_match_the_stored_values(scheme):
+    from taichi_sph.diagnostics import coefficients
+    from taichi_sph.simulation import Simulation
+    scene = small_scene(scheme=scheme, **{"start.damping_steps": 40, "start.ramp_steps": 800})
+    sim = Simulation(scene, deterministic=True)
+    sim.run_steps(600)
+    c = coefficients(sim.force_history(), scene.fluid.rho0, scene.u_ref, scene.l_ref)
+    cd = float(c["cd"][-100:].mean())
+    cl_rms = float(np.sqrt(np.mean(c["cl"][-100:] ** 2)))
+    assert cd == pytest.approx(STORED_CD[scheme], rel=1e-4)
+    assert cl_rms < CL_RMS_BELOW[scheme]
