@@ -18,7 +18,16 @@ scan of 1e7 cells is 4 levels up and 4 down, each a few tens of microseconds on 
 
 import taichi as ti
 
-BLOCK = 64   # elements one thread adds serially; 64 keeps levels few and threads many
+BLOCK = 64   # elements one thread adds serially on a GPU; 64 keeps levels few and threads many
+
+
+def default_block(n: int) -> int:
+    """BLOCK on a GPU arch; on the CPU the whole input in one block, i.e. one serial pass in one
+    task: each parallel pass costs a thread-pool synchronisation there (measured on the loaded
+    2-core sandbox: the hierarchical scan and sum took 0.55 and 1.3 ms per step of the paper's
+    case, the single serial pass 0.03 ms), while a serial pass over 1e4-1e6 values is fast."""
+    arch = ti.lang.impl.current_cfg().arch
+    return BLOCK if arch in (ti.cuda, ti.vulkan, ti.metal, ti.opengl) else max(1, int(n))
 
 
 def level_sizes(n: int, block: int = BLOCK) -> list[int]:
@@ -41,9 +50,9 @@ class BlockedScan:
     is called for the same element, so ``write`` may overwrite it.
     """
 
-    def __init__(self, n: int, block: int = BLOCK):
+    def __init__(self, n: int, block: int | None = None):
         self.n = int(n)
-        self.block = int(block)
+        self.block = int(block) if block is not None else default_block(self.n)
         self.sizes = level_sizes(self.n, self.block)
         self.depth = len(self.sizes)
         self.levels = [ti.field(ti.i32, shape=s) for s in self.sizes]
@@ -118,10 +127,10 @@ class BlockedSum:
     the block size (~1e-5 relative to the sum of magnitudes) instead of with the count.
     """
 
-    def __init__(self, n: int, value, use_f64: bool = True, block: int = BLOCK):
+    def __init__(self, n: int, value, use_f64: bool = True, block: int | None = None):
         self.n = int(n)
         self.value = value   # one object, so the kernel compiles once
-        self.block = int(block)
+        self.block = int(block) if block is not None else default_block(self.n)
         self.use_f64 = bool(use_f64)
         self.dtype = ti.f64 if self.use_f64 else ti.f32
         self.sizes = level_sizes(self.n, self.block)

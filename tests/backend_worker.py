@@ -42,12 +42,12 @@ def primitives() -> dict:
     from taichi_sph.blocked import BlockedScan, BlockedSum
     rng = np.random.default_rng(3)
     out = {"scan": {}, "sum": {}}
-    for n in SCAN_SIZES:
+    for n, block in [(n, b) for n in SCAN_SIZES for b in (None, 64)]:
         counts = rng.integers(0, 9, n).astype(np.int32)
         values = ti.field(ti.i32, n)
         values.from_numpy(counts)
         starts = ti.field(ti.i32, n)
-        scan = BlockedScan(n)
+        scan = BlockedScan(n, block)
 
         @ti.func
         def write(c, start):
@@ -59,7 +59,8 @@ def primitives() -> dict:
 
         run()
         expect = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        out["scan"][str(n)] = int(np.count_nonzero(starts.to_numpy() != expect))   # wrong entries
+        key = f"{n}" if block is None else f"{n}/block{block}"   # the arch's default, and the GPU's blocks
+        out["scan"][key] = int(np.count_nonzero(starts.to_numpy() != expect))   # wrong entries
     n, live = 100_003, 99_001
     data = rng.normal(size=(n, 4)).astype(np.float32)
     field = ti.Vector.field(4, ti.f32, n)
@@ -73,11 +74,12 @@ def primitives() -> dict:
     def value(i):
         return field[i]
 
-    for f64 in (True, False):
-        total = BlockedSum(n, value, use_f64=f64)
+    for f64, block in [(f, b) for f in (True, False) for b in (None, 64)]:
+        total = BlockedSum(n, value, use_f64=f64, block=block)
         history = ti.Vector.field(4, total.dtype, 2)
         total.sum_into(count, history, 1)
-        out["sum"]["f64" if f64 else "f32"] = float(np.abs(history.to_numpy()[1] - expect).max() / scale)
+        key = ("f64" if f64 else "f32") + ("" if block is None else f"/block{block}")
+        out["sum"][key] = float(np.abs(history.to_numpy()[1] - expect).max() / scale)
     return out
 
 

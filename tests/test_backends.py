@@ -97,9 +97,10 @@ def test_the_other_arch_runs_on_the_device_it_names(runs):
 @pytest.mark.parametrize("arch", ["cpu", OTHER])
 def test_blocked_scan_and_sum_match_numpy(runs, arch):
     data = json.loads((runs[arch] / "primitives.json").read_text())
-    assert data["scan"] == {str(n): 0 for n in SCAN_SIZES}     # wrong entries per size
-    assert data["sum"]["f64"] < 1e-12
-    assert data["sum"]["f32"] < 1e-6                            # the f32 tree, relative to sum |v|
+    assert data["scan"] and set(data["scan"].values()) == {0}   # wrong entries per size and block
+    assert len(data["scan"]) == 2 * len(SCAN_SIZES)
+    assert data["sum"]["f64"] < 1e-12 and data["sum"]["f64/block64"] < 1e-12
+    assert data["sum"]["f32"] < 1e-5 and data["sum"]["f32/block64"] < 1e-6   # relative to sum |v|
 
 
 @pytest.mark.parametrize("case", sorted(CASES))

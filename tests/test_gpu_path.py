@@ -18,8 +18,9 @@ from backend_worker import SCAN_SIZES, primitives  # noqa: E402
 
 def test_blocked_scan_and_sum_match_numpy_on_the_cpu():
     data = primitives()
-    assert data["scan"] == {str(n): 0 for n in SCAN_SIZES}
-    assert data["sum"]["f64"] < 1e-12 and data["sum"]["f32"] < 1e-6
+    assert len(data["scan"]) == 2 * len(SCAN_SIZES) and set(data["scan"].values()) == {0}
+    assert data["sum"]["f64"] < 1e-12 and data["sum"]["f64/block64"] < 1e-12
+    assert data["sum"]["f32"] < 1e-5 and data["sum"]["f32/block64"] < 1e-6
 
 
 def test_level_sizes_cross_block_boundaries():
