@@ -36,7 +36,8 @@ def _requested_arch() -> str:
     return arch if arch in ("cuda", "vulkan") else "cpu"
 
 
-def write_checkpoint(folder: Path, sim) -> Path:
+def write_checkpoint(folder: Path, sim, extra: dict | None = None) -> Path:
+    """``extra``: what a command adds to the header to resume itself (render: its options)."""
     data = sim.state_dict()
     arrays = {f"rec_{k}": v for k, v in data["records"].items()}
     arrays["history_steps"] = np.asarray(data["history_steps"], dtype=np.int64)
@@ -44,7 +45,7 @@ def write_checkpoint(folder: Path, sim) -> Path:
     header = {"format": FORMAT, "version": VERSION, "scene": sim.scene.to_dict(),
               "step_count": int(data["step_count"]), "particle_steps": int(data["particle_steps"]),
               "dt": float(data["dt"]), "time_s": float(sim.time), "deterministic": bool(sim.deterministic),
-              "arch": _requested_arch(),
+              "arch": _requested_arch(), "extra": extra or {},
               "checksums": {k: _digest(v) for k, v in arrays.items()}}
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
     path = Path(folder) / NAME

@@ -8,7 +8,6 @@ with a final checkpoint and a partial summary whose status is "interrupted".
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import time
 from pathlib import Path
@@ -19,12 +18,10 @@ from taichi_sph.diagnostics import coefficients, summarise_forces
 from taichi_sph.scene import Scene
 from taichi_sph.state import FLUID
 
-from .checkpoint import write_checkpoint
 from .outputs import write_forces_csv, write_json, write_npz
+from .run_loop import CHECK_EVERY_STEPS, QUICK_CHECK_STEPS, IgnoreTermination, RunLoop
 
 
-CHECK_EVERY_STEPS = 100   # full stability check (NumPy, every particle) after this many steps
-QUICK_CHECK_STEPS = 10    # cheap on-device check (density, speed, non-finite) after this many
 DENSITY_DIVERGED = 0.30   # |rho/rho0 - 1| that stops a run
 DENSITY_WARNING = 0.01
 MACH_WARNING = 0.1
@@ -32,10 +29,6 @@ MACH_DIVERGED = 1.0
 
 
 class Diverged(RuntimeError):
-    pass
-
-
-class Interrupted(Exception):
     pass
 
 
@@ -180,33 +173,13 @@ def parse_checkpoint_every(text: str | None) -> tuple[str, float] | None:
     return unit, value
 
 
-class _TerminationHandler:
-    """SIGTERM raises :class:`Interrupted` in the main thread (Ctrl-C raises KeyboardInterrupt)."""
-
-    def __enter__(self):
-        self.previous = None
-        try:
-            self.previous = signal.signal(signal.SIGTERM, self._handle)
-        except ValueError:   # not the main thread
-            pass
-        return self
-
-    @staticmethod
-    def _handle(signum, frame):
-        raise Interrupted("SIGTERM")
-
-    def __exit__(self, *exc):
-        if self.previous is not None:
-            signal.signal(signal.SIGTERM, self.previous)
-        return False
-
-
 def run_headless(scene: Scene, out: Path | None, arch: str, stream=sys.stderr, *, checkpoint_every=None,
                  resume_state: dict | None = None, deterministic: bool = False, stop_after_steps: int | None = None) -> dict:
     """Run ``scene`` to its end time (or ``stop_after_steps``) and return the summary.
 
     ``checkpoint_every``: ("seconds"|"steps", value) from :func:`parse_checkpoint_every`;
     ``resume_state``: a state dict from :func:`taichi_sph_apps.checkpoint.read_checkpoint`.
+    The stepping, checks, checkpoints, progress and signals are :class:`RunLoop`'s.
     """
     from taichi_sph.simulation import Simulation   # imports Taichi kernels; init_taichi came first
 
@@ -220,72 +193,19 @@ def run_headless(scene: Scene, out: Path | None, arch: str, stream=sys.stderr, *
     total_steps = int(math.ceil(scene.t_end / sim.dt - 1e-9))
     if stop_after_steps is not None:
         total_steps = min(total_steps, int(stop_after_steps))
-    monitor = StabilityMonitor(sim)
-    last_report = last_checkpoint = run_start = time.perf_counter()
-    steps_at_start = sim.step_count
-    particle_steps_at_start = sim.particle_steps
-    last_checkpoint_step = sim.step_count
-    status, reason = "ok", None
-    with _TerminationHandler():
-        try:
-            monitor.check()   # before the first step: a time step above the acoustic limit stops here
-            while sim.step_count < total_steps:
-                sim.run_steps(min(QUICK_CHECK_STEPS, total_steps - sim.step_count))
-                if sim.step_count % CHECK_EVERY_STEPS == 0 or sim.step_count >= total_steps:
-                    monitor.check()
-                else:
-                    monitor.quick_check()
-                    continue
-                now = time.perf_counter()
-                if out is not None and checkpoint_every is not None:
-                    unit, every = checkpoint_every
-                    due = (now - last_checkpoint >= every) if unit == "seconds" else (sim.step_count - last_checkpoint_step >= every)
-                    if due:
-                        write_checkpoint(out, sim)
-                        last_checkpoint, last_checkpoint_step = now, sim.step_count
-                every = scene.output.progress_every_s
-                if every > 0 and now - last_report >= every:
-                    last_report = now
-                    done = (sim.step_count - steps_at_start) / max(1, total_steps - steps_at_start)
-                    rate = (sim.particle_steps - particle_steps_at_start) / (now - run_start)
-                    eta = (now - run_start) * (1 - done) / max(done, 1e-9)
-                    print(f"  step {sim.step_count}/{total_steps} t = {sim.time:.3f} s  "
-                          f"particles {sim.particle_count}  {rate / 1e6:.2f} M particle-steps/s  "
-                          f"eta {eta:.0f} s", file=stream, flush=True)
-        except Diverged as exc:
-            status, reason = "diverged", str(exc)
-        except (KeyboardInterrupt, Interrupted) as exc:
-            what = "SIGTERM" if isinstance(exc, Interrupted) else "Ctrl-C"
-            status, reason = "interrupted", f"{what} at step {sim.step_count} (t = {sim.time:.4g} s)"
-        with _IgnoreTermination():   # the results below are written even if a second signal comes
-            wall_s = time.perf_counter() - run_start
-            if status == "interrupted" and out is not None:
-                write_checkpoint(out, sim)
-                reason += f"; checkpoint written, continue with --resume {out}"
-            elif status == "ok" and out is not None and checkpoint_every is not None:
-                write_checkpoint(out, sim)
-            summary = build_summary(sim, scene, wall_s, setup_s, arch, status, reason, monitor,
-                                    sim.particle_steps - particle_steps_at_start)
-            summary["resumed_from_step"] = steps_at_start if resume_state is not None else None
-            if out is not None:
-                write_outputs(out, sim, summary)
+    loop = RunLoop(sim, total_steps, out=out, checkpoint_every=checkpoint_every, stream=stream)
+    status, reason = loop.run()
+    with IgnoreTermination():   # the results below are written even if a second signal comes
+        wall_s = loop.wall_s
+        note = loop.final_checkpoint(status, "--resume")
+        if note:
+            reason += f"; {note}"
+        summary = build_summary(sim, scene, wall_s, setup_s, arch, status, reason, loop.monitor,
+                                sim.particle_steps - loop.particle_steps_at_start)
+        summary["resumed_from_step"] = loop.steps_at_start if resume_state is not None else None
+        if out is not None:
+            write_outputs(out, sim, summary)
     return summary
-
-
-class _IgnoreTermination:
-    def __enter__(self):
-        self.saved = []
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                self.saved.append((sig, signal.signal(sig, signal.SIG_IGN)))
-            except ValueError:
-                pass
-        return self
-
-    def __exit__(self, *exc):
-        for sig, handler in self.saved:
-            signal.signal(sig, handler)
-        return False
 
 
 def write_outputs(out: Path, sim, summary: dict) -> None:

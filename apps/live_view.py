@@ -17,8 +17,9 @@ Keys:
 - ``f``: switch field (velocity, speed, vorticity, pressure);
 - ``q`` or ``Esc`` (or closing the window): quit.
 
-The headless divergence check runs every ``CHECK_EVERY_STEPS`` steps; a diverged run or one that
-reached ``t_end`` is paused with the reason shown in the frame. Without a display (no X11
+The stepping is the headless run's (:class:`taichi_sph_apps.run_loop.RunLoop`: the same checks at
+the same steps, checkpoints into ``out``); a diverged run or one that reached ``t_end`` is paused
+with the reason shown in the frame. Without a display (no X11
 server), :func:`display_problem` says why, and the CLI prints one line suggesting ``render``.
 """
 from __future__ import annotations
@@ -78,7 +79,8 @@ class LiveView:
     """
 
     def __init__(self, sim, field: str = "velocity", every: int = 50, show_gui: bool = True,
-                 size: tuple[int, int] = FRAME_SIZE, draw: str = "matplotlib", window: str = "gui"):
+                 size: tuple[int, int] = FRAME_SIZE, draw: str = "matplotlib", window: str = "gui",
+                 out=None, checkpoint_every=None):
         """Open the window (``show_gui``) or the off-screen canvas for ``sim``, ``every`` steps a
         frame, drawn on the device (``draw="device"``) or by matplotlib. ``window``: "gui"
         (ti.GUI, any X11 display) or "ggui" (Taichi's Vulkan window ``ti.ui.Window``, as Taichi's
@@ -106,10 +108,7 @@ class LiveView:
         self.message = ""
         self._step_once = False
         self._renderers: dict[str, FrameRenderer] = {}
-        from .headless import StabilityMonitor
-        self.monitor = StabilityMonitor(sim)   # one monitor for the whole view: its warnings add up
         self._last_frame_step = 0
-        self._next_check = self._check_every()
         width, height = (self.device_frame.width, self.device_frame.height) if self.device_frame else self.renderer().size
         title = f"taichi-sph view: {sim.scene.name}"
         self.ggui = None
@@ -120,12 +119,10 @@ class LiveView:
         else:
             self.gui = ti.GUI(title, res=(width, height), show_gui=show_gui, background_color=0xFFFFFF)
         self.total_steps = int(np.ceil(sim.scene.t_end / sim.dt - 1e-9))
-
-    @staticmethod
-    def _check_every() -> int:
-        """Steps between divergence checks, the headless run's."""
-        from .headless import CHECK_EVERY_STEPS
-        return CHECK_EVERY_STEPS
+        from .run_loop import RunLoop
+        # the stepping and checks of run and render; one monitor for the whole view (warnings add up)
+        self.run_loop = RunLoop(sim, self.total_steps, out=out, checkpoint_every=checkpoint_every, stream=None)
+        self.monitor = self.run_loop.monitor
 
     def renderer(self) -> FrameRenderer:
         """The frame renderer of the current field (made on first use, then kept)."""
@@ -146,21 +143,16 @@ class LiveView:
             self.field = FIELDS[(FIELDS.index(self.field) + 1) % len(FIELDS)]
 
     def advance(self) -> None:
-        """Advance ``every`` steps (or up to ``t_end``) and run the divergence check on its
-        schedule; a diverged or finished run pauses with the reason in ``message``."""
+        """Advance ``every`` steps (or up to ``t_end``) through the run loop shared with ``run``
+        and ``render`` (its checks on their schedule, checkpoints with ``out``); a diverged or
+        finished run pauses with the reason in ``message``."""
         from .headless import Diverged
         sim = self.sim
         if sim.step_count >= self.total_steps:
             self.paused, self.message = True, f"reached t_end = {sim.scene.t_end:g} s"
             return
-        target = min(sim.step_count + self.every, self.total_steps)
         try:
-            while sim.step_count < target:
-                stop = min(target, self._next_check)
-                sim.run_steps(stop - sim.step_count)
-                if sim.step_count == self._next_check:
-                    self._next_check += self._check_every()
-                    self.monitor.check()
+            self.run_loop.advance_to(sim.step_count + self.every)
         except Diverged as exc:
             self.paused, self.message = True, f"diverged: {exc}"
         if sim.step_count >= self.total_steps and not self.message:

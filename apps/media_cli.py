@@ -29,7 +29,8 @@ def _scene_arguments(parser, default: str = "the paper's cylinder case") -> None
     parser.add_argument("scene", nargs="?", help=f"scene TOML (default: {default})")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scene key, e.g. --set re=100 --set dp=0.025")
-    parser.add_argument("--arch", default="auto", choices=ARCHES)
+    parser.add_argument("--arch", default=None, choices=ARCHES,
+                        help="auto (default: CUDA, else a Vulkan GPU, else the CPU), cpu, cuda or vulkan")
 
 
 def add_render_parser(sub) -> None:
@@ -46,6 +47,11 @@ def add_render_parser(sub) -> None:
     p.add_argument("--start", type=float, default=0.0, metavar="T",
                    help="first frame at simulated time >= T seconds (the run still starts at 0)")
     p.add_argument("--gif-width", type=int, default=480, metavar="PX", help="GIF width in pixels (default 480)")
+    p.add_argument("--checkpoint-every", default=None, metavar="SECONDS|STEPS",
+                   help="write OUT/checkpoint.npz every so many wall seconds (600s, 10min) or steps (5000)")
+    p.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                   help="continue the render whose checkpoint is in DIR, with its options (Ctrl-C or SIGTERM "
+                        "leaves one); its frames so far are kept and the animations rebuilt")
 
 
 def add_view_parser(sub) -> None:
@@ -56,6 +62,9 @@ def add_view_parser(sub) -> None:
     p.add_argument("--draw", default="device", choices=("device", "matplotlib"),
                    help="device: drawn by Taichi kernels where the simulation runs (default, fast); "
                         "matplotlib: the render command's frame with the forces panel")
+    p.add_argument("--out", type=Path, default=None,
+                   help="folder for the checkpoint and the partial summary that Ctrl-C or SIGTERM leaves "
+                        "(continue with taichi-sph run --resume DIR)")
     p.add_argument("--window", default="gui", choices=("gui", "ggui"),
                    help="gui: ti.GUI (any X11 display, default); ggui: Taichi's Vulkan window (needs a Vulkan device)")
     p.add_argument("--every", type=int, default=50, metavar="N", help="steps per window frame (default 50)")
@@ -84,10 +93,37 @@ def _init(arch: str) -> str:
     return init_taichi(arch)
 
 
+def _resume_render(args):
+    """The scene, options and state of ``render --resume DIR`` (SceneError for bad input)."""
+    from taichi_sph.scene import scene_from_dict
+    from .checkpoint import CheckpointError, read_checkpoint
+    if args.scene is not None or args.overrides:
+        raise SceneError("--resume takes the scene and the options from the checkpoint; give no scene or --set")
+    try:
+        header, state = read_checkpoint(args.resume)
+    except CheckpointError as exc:
+        raise SceneError(str(exc)) from None
+    options = header.get("extra", {}).get("render")
+    if options is None:
+        raise SceneError(f"--resume: {args.resume} holds a checkpoint of `run`, not of `render` (use taichi-sph run --resume)")
+    args.field, args.every, args.fps = options["field"], options["every"], options["fps"]
+    args.start, args.gif_width, args.formats = options["start_time"], options["gif_width"], ",".join(options["formats"])
+    args.out = args.resume
+    if args.arch is None:
+        args.arch = header.get("arch", "auto")
+    return scene_from_dict(header["scene"]), state
+
+
 def main_render(args) -> int:
     """``taichi-sph render``: validate, run, report; returns the exit status."""
+    from .headless import parse_checkpoint_every
+    resume_state = None
     try:
-        scene = _load(args)
+        if args.resume is not None:
+            scene, resume_state = _resume_render(args)
+        else:
+            scene = _load(args)
+        checkpoint_every = parse_checkpoint_every(args.checkpoint_every)
         if args.every < 1:
             raise ValueError(f"--every: must be >= 1, got {args.every}")
         if not args.fps > 0:
@@ -103,23 +139,26 @@ def main_render(args) -> int:
     except (SceneError, ValueError) as exc:
         return _error(exc)
     try:
-        arch = _init(args.arch)
+        arch = _init(args.arch or "auto")
     except (RuntimeError, ValueError) as exc:
         return _error(exc)
     from .headless import format_report
-    from .render import format_render_report, run_render
+    from .render import RenderError, format_render_report, run_render
     print(f"taichi-sph render: {scene.name}, Re = {scene.reynolds:g}, dp = {scene.dp:g} m, t_end = {scene.t_end:g} s, "
           f"{args.field} every {args.every} steps -> {args.out}, arch = {arch}", file=sys.stderr, flush=True)
     try:
         summary = run_render(scene, args.out, arch, field=args.field, every=args.every, formats=formats,
-                             fps=args.fps, start_time=args.start, gif_width=args.gif_width)
+                             fps=args.fps, start_time=args.start, gif_width=args.gif_width,
+                             resume_state=resume_state, checkpoint_every=checkpoint_every)
+    except RenderError as exc:    # a resume whose earlier frames are gone
+        return _error(exc)
     except RuntimeError as exc:   # capacity exceeded and similar
         print(f"taichi-sph: error: {exc}", file=sys.stderr)
         return 3
     print(format_report(summary))
     print(format_render_report(summary))
     print(f"wrote {args.out}/ ({', '.join(summary['render']['files'])}, summary.json, forces.csv)")
-    return 0 if summary["status"] == "ok" else 3
+    return {"ok": 0, "interrupted": 130}.get(summary["status"], 3)
 
 
 def main_view(args) -> int:
@@ -142,24 +181,40 @@ def main_view(args) -> int:
         print(no_display.format(problem), file=sys.stderr)
         return 1
     try:
-        _init(args.arch)
+        arch = _init(args.arch or "auto")
     except (RuntimeError, ValueError) as exc:
         return _error(exc)
     from taichi_sph.simulation import Simulation
     from .live_view import LiveView
+    from .run_loop import Interrupted, TerminationHandler
     sim = Simulation(scene)
     try:
-        view = LiveView(sim, args.field, args.every, show_gui=True, draw=args.draw, window=args.window)
+        view = LiveView(sim, args.field, args.every, show_gui=True, draw=args.draw, window=args.window,
+                        out=args.out)
     except RuntimeError as exc:    # the window could not be made after all
         print(no_display.format(str(exc).splitlines()[0][:120]), file=sys.stderr)
         return 1
     print(f"taichi-sph view: {scene.name}, Re = {scene.reynolds:g}, dp = {scene.dp:g} m; keys: "
           f"space pause/run, s step, f field, q quit", file=sys.stderr, flush=True)
+    status, reason = "ok", None
     try:
-        frames = view.loop(args.frames or None, stream=sys.stderr)
-    except KeyboardInterrupt:
+        with TerminationHandler():
+            frames = view.loop(args.frames or None, stream=sys.stderr)
+    except (KeyboardInterrupt, Interrupted) as exc:
         view.close()
         frames = view.frames
+        status = "interrupted"
+        reason = f"{'SIGTERM' if isinstance(exc, Interrupted) else 'Ctrl-C'} at step {sim.step_count} (t = {sim.time:.4g} s)"
+    if args.out is not None:
+        from .headless import build_summary, write_outputs
+        from .run_loop import IgnoreTermination
+        with IgnoreTermination():
+            note = view.run_loop.final_checkpoint(status, "taichi-sph run --resume")
+            if note:
+                reason += f"; {note}"
+            summary = build_summary(sim, scene, view.run_loop.wall_s, 0.0, arch,
+                                    status, reason, view.monitor)
+            write_outputs(args.out, sim, summary)
     print(f"view closed after {frames} frames at step {sim.step_count} (t = {sim.time:.4g} s)"
-          + (f"; {view.message}" if view.message else ""))
-    return 0
+          + (f"; {view.message}" if view.message else "") + (f"; {reason}" if reason else ""))
+    return 130 if status == "interrupted" else 0

@@ -435,8 +435,10 @@ class FrameSink:
     frames are kept as small palette images (``gif_width`` pixels wide) and written at the end.
     """
 
-    def __init__(self, out: Path, formats=DEFAULT_FORMATS, fps: float = 12.0, gif_width: int = 480):
-        """Prepare ``out`` for ``formats``; the MP4 encoder starts here."""
+    def __init__(self, out: Path, formats=DEFAULT_FORMATS, fps: float = 12.0, gif_width: int = 480,
+                 reuse_frames: int = 0):
+        """Prepare ``out`` for ``formats``; the MP4 encoder starts here. ``reuse_frames``: a
+        resumed render's first frames, read back from ``out/frames`` (PNG) into the animations."""
         self.out, self.formats, self.fps, self.gif_width = Path(out), tuple(formats), float(fps), int(gif_width)
         self.count = 0
         self.files: list[str] = []
@@ -454,11 +456,24 @@ class FrameSink:
                                            codec="libx264", quality=7, pixelformat="yuv420p",
                                            macro_block_size=16, ffmpeg_log_level="error",
                                            output_params=["-preset", "veryfast"])
+        if reuse_frames:
+            self._reuse(int(reuse_frames))
 
-    def add(self, frame: np.ndarray) -> None:
+    def _reuse(self, n: int) -> None:
+        """Feed the first ``n`` frames of an earlier, interrupted render back into the animations."""
+        from PIL import Image
+        paths = [self.out / "frames" / f"frame_{k:05d}.png" for k in range(n)]
+        missing = [p.name for p in paths if not p.exists()]
+        if missing:
+            raise RenderError(f"--resume: {len(missing)} of the {n} earlier frames are missing in "
+                              f"{self.out / 'frames'} (first: {missing[0]}); the animation cannot be continued")
+        for path in paths:
+            self.add(np.asarray(Image.open(path).convert("RGB")), write_png=False)
+
+    def add(self, frame: np.ndarray, write_png: bool = True) -> None:
         """Append one (height, width, 3) uint8 frame to every output."""
         from PIL import Image
-        if "png" in self.formats:
+        if "png" in self.formats and write_png:
             path = self.out / "frames" / f"frame_{self.count:05d}.png"
             _replace_atomic_bytes(path, lambda tmp: Image.fromarray(frame).save(tmp, format="PNG",
                                                                                 compress_level=1))
@@ -515,97 +530,93 @@ def frame_steps(total_steps: int, every: int, first_step: int = 0) -> list[int]:
     return list(range(start, total_steps + 1, every))
 
 
+class FrameHook:
+    """The render run's frames, as a :class:`RunLoop` hook: at each of ``steps`` it draws the
+    state with ``renderer`` and hands the frame to ``sink``, timing the drawing."""
+
+    def __init__(self, sim, steps: list[int], renderer, sink):
+        self.sim, self.renderer, self.sink = sim, renderer, sink
+        self.steps = [s for s in steps if s >= sim.step_count]   # a resume skips the frames already drawn
+        self.index = 0
+        self.last_frame_step = 0
+        self.render_s = 0.0
+        self.first_frame_s = None   # the first frame pays for matplotlib's and ffmpeg's start-up
+
+    @property
+    def next_step(self):
+        return self.steps[self.index] if self.index < len(self.steps) else None
+
+    def at_step(self, sim) -> None:
+        t0 = time.perf_counter()
+        cd, _ = current_cd(sim, self.last_frame_step)
+        self.sink.add(self.renderer.draw(sim.snapshot(), sim.time, sim.step_count, cd))
+        self.render_s += time.perf_counter() - t0
+        if self.first_frame_s is None:
+            self.first_frame_s = self.render_s
+        self.index += 1
+        self.last_frame_step = sim.step_count
+
+
 def run_render(scene: Scene, out: Path, arch: str, field: str = "velocity", every: int = 100,
                formats=DEFAULT_FORMATS, fps: float = 12.0, start_time: float = 0.0, gif_width: int = 480,
-               stream=sys.stderr) -> dict:
+               stream=sys.stderr, resume_state: dict | None = None, checkpoint_every=None) -> dict:
     """Run ``scene`` to ``t_end`` and draw a frame every ``every`` steps from ``start_time`` on.
 
-    The run is advanced in chunks that end at every frame and every ``CHECK_EVERY_STEPS`` steps
-    (the headless divergence check runs at the same steps as in ``taichi-sph run``). Simulation,
-    check and render times are measured separately in the same run (see :func:`render_costs`).
-    Returns the headless summary with a ``render`` section; writes the outputs into ``out``.
+    The stepping, the divergence checks, checkpoints, progress and signals are the headless run's
+    (:class:`RunLoop`, with the frames as a hook). Ctrl-C or SIGTERM leaves a checkpoint and a
+    partial summary in ``out``; ``resume_state`` (``render --resume``) continues such a run, and
+    its animations are rebuilt from the PNG frames already written. Simulation, check and render
+    times are measured separately in the same run (see :func:`render_costs`). Returns the
+    headless summary with a ``render`` section; writes the outputs into ``out``.
     """
-    import taichi as ti
-
     from taichi_sph.simulation import Simulation
-    from .headless import CHECK_EVERY_STEPS, Diverged, build_summary, check_state
+    from .headless import build_summary
     from .outputs import write_forces_csv, write_json
+    from .run_loop import IgnoreTermination, RunLoop
 
     if every < 1:
         raise RenderError(f"--every: must be >= 1, got {every}")
     out = Path(out)
     wall_start = time.perf_counter()
     sim = Simulation(scene)
+    if resume_state is not None:
+        sim.load_state_dict(resume_state)
     renderer = FrameRenderer(scene, field)
-    sink = FrameSink(out, formats, fps, gif_width)
-    setup_s = time.perf_counter() - wall_start
     total_steps = int(math.ceil(scene.t_end / sim.dt - 1e-9))
-    frames = frame_steps(total_steps, every, int(math.ceil(start_time / sim.dt - 1e-9)))
-    sim_s = check_s = render_s = 0.0
-    first_chunk = None    # (seconds, steps) of the first chunk, which compiles the kernels
-    first_frame_s = None  # the first frame pays for matplotlib's and ffmpeg's start-up
+    steps = frame_steps(total_steps, every, int(math.ceil(start_time / sim.dt - 1e-9)))
+    earlier = sum(1 for s in steps if s < sim.step_count)   # frames drawn before the checkpoint
+    sink = FrameSink(out, formats, fps, gif_width, reuse_frames=earlier)
+    hook = FrameHook(sim, steps, renderer, sink)
+    setup_s = time.perf_counter() - wall_start
     children_cpu_start = _children_cpu_s()
-    status, reason = "ok", None
-    run_start = last_report = time.perf_counter()
-    next_check = CHECK_EVERY_STEPS
-    frame_index, last_frame_step = 0, 0
-    try:
-        while True:
-            n = sim.step_count
-            if frame_index < len(frames) and n == frames[frame_index]:
-                t0 = time.perf_counter()
-                cd, _ = current_cd(sim, last_frame_step)
-                frame = renderer.draw(sim.snapshot(), sim.time, n, cd)
-                sink.add(frame)
-                render_s += time.perf_counter() - t0
-                if first_frame_s is None:
-                    first_frame_s = render_s
-                frame_index += 1
-                last_frame_step = n
-            if n >= total_steps:
-                break
-            target = min(total_steps, next_check, frames[frame_index] if frame_index < len(frames) else total_steps)
-            t0 = time.perf_counter()
-            sim.run_steps(target - n)
-            ti.sync()
-            sim_s += time.perf_counter() - t0
-            if first_chunk is None:
-                first_chunk = (sim_s, sim.step_count)
-            if sim.step_count in (next_check, total_steps):
-                t0 = time.perf_counter()
-                check_state(sim)
-                check_s += time.perf_counter() - t0
-                if sim.step_count == next_check:
-                    next_check += CHECK_EVERY_STEPS
-            now = time.perf_counter()
-            progress = scene.output.progress_every_s
-            if progress > 0 and now - last_report >= progress:
-                last_report = now
-                done = sim.step_count / total_steps
-                eta = (now - run_start) * (1 - done) / max(done, 1e-9)
-                print(f"  step {sim.step_count}/{total_steps} t = {sim.time:.3f} s  frames {sink.count}  "
-                      f"sim {sim_s:.1f} s  render {render_s:.1f} s  eta {eta:.0f} s", file=stream, flush=True)
-    except Diverged as exc:
-        status, reason = "diverged", str(exc)
-    except KeyboardInterrupt:
-        status, reason = "interrupted", f"interrupted at step {sim.step_count} (t = {sim.time:.4g} s)"
-    t0 = time.perf_counter()
-    files = sink.close()
-    finish_s = time.perf_counter() - t0
-    render_s += finish_s
-    encoder_cpu_s = _children_cpu_s() - children_cpu_start   # ffmpeg, which ran beside the solver
-    wall_s = time.perf_counter() - run_start
-    summary = build_summary(sim, scene, wall_s, setup_s, arch, status, reason)
-    summary["render"] = {
-        "field": field, "every_steps": every, "start_time_s": start_time, "frames": sink.count,
-        "formats": list(formats), "fps": fps, "frame_size": list(renderer.size), "files": files,
-        **render_costs(sim_s, check_s, render_s, encoder_cpu_s, finish_s, sim.step_count, sink.count,
-                       first_chunk, first_frame_s),
-    }
-    history = sim.force_history()
-    c = coefficients(history, scene.fluid.rho0, scene.u_ref, scene.l_ref)
-    write_forces_csv(out / "forces.csv", history["time"], history["fx"], history["fy"], c["cd"], c["cl"])
-    write_json(out / "summary.json", summary)
+    loop = RunLoop(sim, total_steps, out=out, checkpoint_every=checkpoint_every, stream=stream,
+                   progress_note=lambda: f"frames {sink.count}  render {hook.render_s:.1f} s")
+    loop.checkpoint_extra = {"render": {"field": field, "every": every, "formats": list(formats), "fps": fps,
+                                        "start_time": start_time, "gif_width": gif_width}}
+    status, reason = loop.run([hook])
+    with IgnoreTermination():   # the results below are written even if a second signal comes
+        t0 = time.perf_counter()
+        files = sink.close()
+        finish_s = time.perf_counter() - t0
+        render_s = hook.render_s + finish_s
+        encoder_cpu_s = _children_cpu_s() - children_cpu_start   # ffmpeg, which ran beside the solver
+        note = loop.final_checkpoint(status, "taichi-sph render --resume")
+        if note:
+            reason += f"; {note}"
+        summary = build_summary(sim, scene, loop.wall_s, setup_s, arch, status, reason, loop.monitor,
+                                sim.particle_steps - loop.particle_steps_at_start)
+        summary["resumed_from_step"] = loop.steps_at_start if resume_state is not None else None
+        summary["render"] = {
+            "field": field, "every_steps": every, "start_time_s": start_time, "frames": sink.count,
+            "formats": list(formats), "fps": fps, "frame_size": list(renderer.size), "files": files,
+            **render_costs(loop.sim_s, loop.check_s, render_s, encoder_cpu_s, finish_s,
+                           sim.step_count - loop.steps_at_start, sink.count - earlier, loop.first_chunk,
+                           hook.first_frame_s),
+        }
+        history = sim.force_history()
+        c = coefficients(history, scene.fluid.rho0, scene.u_ref, scene.l_ref)
+        write_forces_csv(out / "forces.csv", history["time"], history["fx"], history["fy"], c["cd"], c["cl"])
+        write_json(out / "summary.json", summary)
     return summary
 
 
