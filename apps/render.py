@@ -39,6 +39,8 @@ from taichi_sph.diagnostics import coefficients
 from taichi_sph.scene import Scene
 from taichi_sph.state import FLUID, INFLOW, OUTFLOW
 
+from .outputs import readable, replace_atomic
+
 FIELDS = ("velocity", "speed", "vorticity", "pressure")
 FORMATS = ("png", "mp4", "gif")
 DEFAULT_FORMATS = ("png", "mp4")
@@ -406,26 +408,9 @@ class FrameRenderer:
 
 
 # ---- writing frames and animations -----------------------------------------------------------
-def _readable(path) -> None:
-    """Give a temporary file (created 0600) the usual permissions, 0666 less the umask."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
-
-
 def _replace_atomic_bytes(path: Path, write) -> None:
-    """Write ``path`` through ``write(tmp_path)`` and rename, so no half-written file remains."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        _readable(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``path`` through ``write(tmp_path)`` and rename (see outputs.replace_atomic)."""
+    replace_atomic(path, write, suffix=Path(path).suffix)
 
 
 class FrameSink:
@@ -495,7 +480,7 @@ class FrameSink:
             self._mp4.close()
             self._mp4 = None
             if self.count:
-                _readable(self._mp4_tmp)
+                readable(self._mp4_tmp)
                 os.replace(self._mp4_tmp, self.out / "animation.mp4")
                 self.files.append("animation.mp4")
             else:
