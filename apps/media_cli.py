@@ -175,8 +175,8 @@ def main_view(args) -> int:
         return _error(exc)
     from .live_view import display_problem
     problem = display_problem()
-    no_display = (f"taichi-sph view: no display ({{}}); use `taichi-sph render` to write frames and "
-                  f"animations off-screen")
+    no_display = ("taichi-sph view: no display ({}); use `taichi-sph render` to write frames and "
+                  "animations off-screen")
     if problem is not None:
         print(no_display.format(problem), file=sys.stderr)
         return 1

@@ -38,16 +38,6 @@ class Layout:
         return int(np.count_nonzero(self.kind == kind))
 
 
-def inflow_speed(scene: Scene, y: np.ndarray) -> np.ndarray:
-    """Inflow speed profile u(y) with mean ``inflow.velocity``: uniform, or the channel parabola
-    u = 6 U y (W - y) / W^2 (plane Poiseuille flow with mean U)."""
-    u = scene.inflow.velocity
-    if scene.inflow.profile == "parabolic":
-        w = scene.domain.width
-        return 6.0 * u * y * (w - y) / w**2
-    return np.full_like(y, u, dtype=float)
-
-
 def taylor_green(x: np.ndarray, t: float, amplitude: float, length: float, nu: float):
     """Taylor-Green vortex in a periodic square of side L (Taylor & Green 1937):
 

@@ -265,6 +265,11 @@ class Scene:
         return self.h / (2.0 * self.c0)
 
     @property
+    def cfl_rule(self) -> str:
+        """The acoustic limit of :attr:`dt_cfl` as a formula, for messages."""
+        return "0.25 h/c0" if self.scheme == "accurate" else "h/(2c)"
+
+    @property
     def dt_viscous(self) -> float:
         """Viscous limit 0.125 h^2 / nu of the fluid-fluid term (Monaghan 1992; Morris et al. 1997)."""
         return 0.125 * self.h**2 / self.viscosity
@@ -286,7 +291,8 @@ class Scene:
 
     @property
     def time_step(self) -> float:
-        """dt: the scene's ``dt``, or courant * h / (2 c0) capped by the viscous limits."""
+        """dt: the scene's ``dt``, or courant times the CFL limit (:attr:`dt_cfl`) capped by the
+        viscous limits."""
         if self.dt > 0:
             return self.dt
         dt = self.sph.courant * self.dt_cfl
@@ -507,9 +513,9 @@ def check_consistency(scene: Scene) -> None:
     if scene.force_dt:
         return
     if dt > scene.dt_cfl * 1.0000001 and scene.dt > 0:
-        raise SceneError(f"dt: {dt:.3g} exceeds the CFL limit h/(2c) = {scene.dt_cfl:.3g}")
+        raise SceneError(f"dt: {dt:.3g} exceeds the CFL limit {scene.cfl_rule} = {scene.dt_cfl:.3g}")
     if scene.sph.courant > 1.0:
-        raise SceneError(f"sph.courant: {scene.sph.courant} exceeds 1 (dt above the CFL limit h/(2c))")
+        raise SceneError(f"sph.courant: {scene.sph.courant} exceeds 1 (dt above the CFL limit {scene.cfl_rule})")
     if dt > scene.dt_viscous * 1.0000001:
         raise SceneError(f"dt: {dt:.3g} exceeds the viscous limit 0.125 h^2/nu = {scene.dt_viscous:.3g}")
     wall = scene.dt_boundary_viscous

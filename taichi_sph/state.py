@@ -9,7 +9,6 @@ import taichi as ti
 
 # particle kinds
 FLUID, WALL, BODY, INFLOW, OUTFLOW, DEAD = 0, 1, 2, 3, 4, 5
-KIND_NAMES = {FLUID: "fluid", WALL: "wall", BODY: "body", INFLOW: "inflow", OUTFLOW: "outflow"}
 
 # the persistent record, reordered by the neighbour sort; everything else is per-step scratch
 RECORD = dict(x=ti.math.vec2, v=ti.math.vec2, v_prev=ti.math.vec2, v_xsph=ti.math.vec2, rho=ti.f32,

@@ -4,7 +4,6 @@ capacity overflow that never lets the count pass the capacity."""
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from conftest import small_scene
