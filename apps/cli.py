@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from taichi_sph.devices import ARCHES
-from taichi_sph.scene import SceneError, load_scene, parse_overrides
+from taichi_sph.scene import SceneError, load_command_scene, parse_overrides
 
 
 class _Parser(argparse.ArgumentParser):
@@ -34,7 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="taichi-sph", description="Weakly compressible SPH of flow past bodies (Taichi).")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="run a scene headless and report drag")
-    run.add_argument("scene", nargs="?", help="scene TOML (default: the paper's cylinder case)")
+    run.add_argument("scene", nargs="?", help="scene TOML (default: the paper's channel and cylinder, Re 20, with "
+                                                 "the accurate scheme; --set scheme=paper for the paper's own)")
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scene key, e.g. --set re=40 --set body.diameter=0.3")
     run.add_argument("--arch", default=None, choices=ARCHES,
@@ -82,8 +83,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name:10s} {SCHEME_SUMMARIES[name]}")
             return 0
         if args.command == "keys":
-            from taichi_sph.scene import Scene, known_keys
-            defaults = Scene()
+            from taichi_sph.scene import known_keys
+            defaults = load_command_scene(None)   # what `run` uses with no scene file
             for key in known_keys():
                 value = defaults
                 for part in key.split("."):
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.out is None:
                 args.out = args.resume
         else:
-            scene = load_scene(args.scene, overrides)
+            scene = load_command_scene(args.scene, overrides)
         from taichi_sph.geometry import build_layout
         build_layout(scene)   # geometry errors (spacing not dividing the box) before Taichi starts
         need, have = estimate_memory_bytes(scene), available_memory_bytes()

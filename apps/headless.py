@@ -237,7 +237,8 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
         "compared_with": compared,
         "steps": sim.step_count,
         "dt_s": sim.dt,
-        "particles": sim.particle_count,
+        "particles": sum(counts.values()),   # alive (the record count may still hold outflow particles
+                                             # removed since the last sort)
         "particle_counts": counts,
         "sim_time_s": sim.time,
         "wall_time_s": wall_s,

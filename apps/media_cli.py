@@ -18,13 +18,13 @@ import sys
 from pathlib import Path
 
 from taichi_sph.devices import ARCHES
-from taichi_sph.scene import SceneError, load_scene, parse_overrides
+from taichi_sph.scene import SceneError, load_command_scene, parse_overrides
 
 VIEW_SCENE = str(Path(__import__("taichi_sph_scenes").__file__).resolve().parent / "view_shedding.toml")
 FIELD_CHOICES = ("velocity", "speed", "vorticity", "pressure")   # = render.FIELDS (a test checks)
 
 
-def _scene_arguments(parser, default: str = "the paper's cylinder case") -> None:
+def _scene_arguments(parser, default: str = "the paper's channel and cylinder with the accurate scheme") -> None:
     """The scene, ``--set`` and ``--arch`` arguments, as ``run`` has them."""
     parser.add_argument("scene", nargs="?", help=f"scene TOML (default: {default})")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -81,7 +81,7 @@ def _error(message: str) -> int:
 
 def _load(args):
     """The scene of ``args`` with its geometry checked before Taichi starts (SceneError/ValueError)."""
-    scene = load_scene(args.scene or getattr(args, "default_scene", None), parse_overrides(args.overrides))
+    scene = load_command_scene(args.scene or getattr(args, "default_scene", None), parse_overrides(args.overrides))
     from taichi_sph.geometry import build_layout
     build_layout(scene)
     return scene

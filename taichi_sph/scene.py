@@ -554,6 +554,19 @@ def load_scene(path: str | Path | None = None, overrides: dict[str, Any] | None 
 
 
 
+COMMAND_DEFAULT_SCHEME = "accurate"
+
+
+def load_command_scene(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> Scene:
+    """The scene a command runs: the file, or without one the paper's channel and cylinder
+    (Re 20, dp = 0.02) with the accurate scheme, the recommended one; ``--set scheme=paper`` or
+    ``assets/scenes/paper_cylinder.toml`` gives the paper's case as published. (``Scene()`` and
+    ``load_scene(None)`` stay the paper's case: the validation's paper cases build on them.)"""
+    if path is None or str(path) == "":
+        return load_scene(None, {"scheme": COMMAND_DEFAULT_SCHEME, **(overrides or {})})
+    return load_scene(path, overrides)
+
+
 def scene_from_dict(data: dict[str, Any], overrides: dict[str, Any] | None = None) -> Scene:
     """Rebuild a scene from :meth:`Scene.to_dict` (e.g. a checkpoint's), with optional overrides;
     every value is checked again as if it came from a file."""

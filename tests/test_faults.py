@@ -9,6 +9,7 @@ import stat
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -16,14 +17,27 @@ RUN = [sys.executable, "-m", "taichi_sph_apps.cli", "run", "--set", "dp=0.05", "
        "--set", "start.ramp_steps=800", "--arch", "cpu"]
 
 
-@pytest.fixture
-def tmpfs(tmp_path):
-    """A 64 KiB tmpfs at tmp_path/small (unmounted afterwards)."""
-    where = tmp_path / "small"
+def _mount_tmpfs(where: Path, size: str) -> None:
     where.mkdir()
-    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(where)],
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
                                            capture_output=True).returncode != 0:
         pytest.skip("cannot mount a tmpfs here (needs root)")
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    """A 64 KiB tmpfs at tmp_path/small (unmounted afterwards): full after the first files."""
+    where = tmp_path / "small"
+    _mount_tmpfs(where, "64k")
+    yield where
+    subprocess.run(["umount", "-l", str(where)], capture_output=True)
+
+
+@pytest.fixture
+def roomy_tmpfs(tmp_path):
+    """A 16 MiB tmpfs at tmp_path/roomy, for a run that must get going before the fault."""
+    where = tmp_path / "roomy"
+    _mount_tmpfs(where, "16m")
     yield where
     subprocess.run(["umount", "-l", str(where)], capture_output=True)
 
@@ -40,17 +54,22 @@ def test_a_full_disk_gives_one_line_and_keeps_the_earlier_files(tmpfs):
     assert not [p for p in tmpfs.iterdir() if p.name.startswith(".")]   # no temporary file left behind
 
 
-def test_a_read_only_out_during_the_run_gives_one_line(tmpfs):
-    proc = subprocess.Popen(RUN + ["--set", "t_end=2", "--set", "output.progress_every_s=0.2", "--out", str(tmpfs),
-                                   "--checkpoint-every", "100"], stderr=subprocess.PIPE, text=True)
+def test_a_read_only_out_during_the_run_gives_one_line(roomy_tmpfs):
+    proc = subprocess.Popen(RUN + ["--set", "t_end=2", "--set", "output.progress_every_s=0.2", "--out",
+                                   str(roomy_tmpfs), "--checkpoint-every", "100"], stderr=subprocess.PIPE, text=True)
+    seen = []
     deadline = time.time() + 200
     while time.time() < deadline:
-        if "step" in proc.stderr.readline():
+        line = proc.stderr.readline()
+        seen.append(line)
+        if line.startswith("  step") or not line:
             break
-    subprocess.run(["mount", "-o", "remount,ro", str(tmpfs)], check=True)
+    assert line, "the run ended before its first progress line:\n" + "".join(seen)
+    subprocess.run(["mount", "-o", "remount,ro", str(roomy_tmpfs)], check=True)
     err = proc.communicate(timeout=300)[1]
     assert proc.returncode == 3 and "Traceback" not in err
     assert err.strip().splitlines()[-1].startswith("taichi-sph: error: cannot write")
+    assert (roomy_tmpfs / "checkpoint.npz").exists()              # the one written before, whole
 
 
 def test_results_are_readable_by_others(tmp_path):
@@ -72,7 +91,8 @@ def test_kill_9_with_checkpoints_resumes_losing_at_most_one_interval(tmp_path):
     deadline = time.time() + 240
     while time.time() < deadline:
         line = proc.stderr.readline()
-        if "step 3" in line and (out / "checkpoint.npz").exists():   # past a few checkpoints
+        assert line, "the run ended before it could be killed"
+        if line.startswith("  step 3") and (out / "checkpoint.npz").exists():   # past a few checkpoints
             break
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=60)

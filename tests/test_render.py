@@ -146,7 +146,8 @@ def test_cli_render_writes_frames_and_animations_that_decode(tmp_path, capsys):
     from PIL import Image
 
     out = tmp_path / "cli"
-    rc = main(["render", "--set", "dp=0.05", "--set", "t_end=0.2", "--set", "start.damping_steps=10", "--arch", "cpu",
+    rc = main(["render", "--set", "scheme=paper", "--set", "dp=0.05", "--set", "t_end=0.2",
+               "--set", "start.damping_steps=10", "--arch", "cpu",
                "--out", str(out), "--every", "20", "--field", "speed", "--format", "png,mp4,gif", "--fps", "8"])
     assert rc == 0
     scene = small_scene(**{"t_end": 0.2})
