@@ -17,32 +17,27 @@ RUN = [sys.executable, "-m", "taichi_sph_apps.cli", "run", "--set", "dp=0.05", "
        "--set", "start.ramp_steps=800", "--arch", "cpu"]
 
 
-def _mount_tmpfs(where: Path, size: str) -> None:
-    where.mkdir()
-    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
-                                           capture_output=True).returncode != 0:
-        pytest.skip("cannot mount a tmpfs here (needs root)")
-
-
 @pytest.fixture
 def tmpfs(tmp_path):
-    """A 64 KiB tmpfs at tmp_path/small (unmounted afterwards): full after the first files."""
-    where = tmp_path / "small"
-    _mount_tmpfs(where, "64k")
-    yield where
-    subprocess.run(["umount", "-l", str(where)], capture_output=True)
+    """mount(size) -> a fresh tmpfs of that size under tmp_path (all unmounted afterwards);
+    skips where mounting is not allowed (not root)."""
+    mounted = []
 
-
-@pytest.fixture
-def roomy_tmpfs(tmp_path):
-    """A 16 MiB tmpfs at tmp_path/roomy, for a run that must get going before the fault."""
-    where = tmp_path / "roomy"
-    _mount_tmpfs(where, "16m")
-    yield where
-    subprocess.run(["umount", "-l", str(where)], capture_output=True)
+    def mount(size: str) -> Path:
+        where = tmp_path / f"tmpfs{len(mounted)}"
+        where.mkdir()
+        if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
+                                               capture_output=True).returncode != 0:
+            pytest.skip("cannot mount a tmpfs here (needs root)")
+        mounted.append(where)
+        return where
+    yield mount
+    for where in mounted:
+        subprocess.run(["umount", "-l", str(where)], capture_output=True)
 
 
 def test_a_full_disk_gives_one_line_and_keeps_the_earlier_files(tmpfs):
+    tmpfs = tmpfs("64k")        # full after the first files
     earlier = json.dumps({"status": "ok", "note": "an earlier run"})
     (tmpfs / "summary.json").write_text(earlier)
     proc = subprocess.run(RUN + ["--set", "t_end=0.2", "--out", str(tmpfs)], capture_output=True, text=True, timeout=300)
@@ -54,7 +49,8 @@ def test_a_full_disk_gives_one_line_and_keeps_the_earlier_files(tmpfs):
     assert not [p for p in tmpfs.iterdir() if p.name.startswith(".")]   # no temporary file left behind
 
 
-def test_a_read_only_out_during_the_run_gives_one_line(roomy_tmpfs):
+def test_a_read_only_out_during_the_run_gives_one_line(tmpfs):
+    roomy_tmpfs = tmpfs("16m")  # room for the run to get going before the fault
     proc = subprocess.Popen(RUN + ["--set", "t_end=2", "--set", "output.progress_every_s=0.2", "--out",
                                    str(roomy_tmpfs), "--checkpoint-every", "100"], stderr=subprocess.PIPE, text=True)
     seen = []
