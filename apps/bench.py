@@ -310,7 +310,8 @@ def run_bench(arch: str, particles: list[int] | None, steps: int | None, warmup:
         "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "arch": arch,
         "taichi": ".".join(str(v) for v in ti.__version__),
-        "precision": "f32 particle state and pair sums, f64 body-force sums",
+        "precision": "f32 particle state and pair sums, "
+                     + ("f64" if device_summary()["float64"] else "f32 (no f64 on this device)") + " body-force sums",
         "optimised": optimised,
         "scheme": scheme,
         "kernel_profiler": bool(taichi_status().get("kernel_profiler")),
