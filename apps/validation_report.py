@@ -172,7 +172,7 @@ class CaseOutputs:
         s = self.summary(case)
         status = s.get("status", "missing")
         reason = s.get("reason")
-        if case.meta.get("skip"):
+        if case.meta.get("skip") and not self.ok(case):   # a long case run elsewhere (a GPU) counts when finished
             status, reason = "not run", case.meta["skip"]
             try:   # an earlier attempt left in the case folder, e.g. at a larger time step
                 earlier = json.loads((self.folder(case) / "summary.json").read_text())

@@ -156,3 +156,15 @@ def test_quick_set_renders(tmp_path):
     text = render_report(data, "test machine", "test", True, [])
     assert data["accurate"]["ablation"] is None and data["accurate"]["confinement"] is None
     assert "this set has 2 levels; Richardson extrapolation needs three" in text
+
+
+def test_a_long_case_finished_elsewhere_counts_in_the_report(tmp_path):
+    """A case the full set lists as too long for 2 CPU cores (meta skip) is reported with its
+    result once its folder holds a finished run of the same scene (e.g. from a GPU machine)."""
+    from taichi_sph_apps.validation_cases import accurate_cases
+    from taichi_sph_apps.validation_report import CaseOutputs
+    case = next(c for c in accurate_cases(False) if c.meta.get("skip"))
+    io = CaseOutputs({case.name: {"status": "ok", "cd": 2.37, "wall_time_s": 3600.0}}, tmp_path)
+    row = io.coefficients(case)
+    assert row["status"] == "ok" and row["cd"] == 2.37
+    assert CaseOutputs({}, tmp_path).base(case)["status"] == "not run"
