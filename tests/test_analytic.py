@@ -72,11 +72,12 @@ def test_taylor_green_toy_decays(tmp_path):
     assert summary["particle_counts"]["wall"] == 0
     err = taylor_green_error(state, scene)
     exact = math.exp(-8 * math.pi**2 * 0.01 * err["time_s"])
-    assert err["amplitude_exact"] == pytest.approx(exact)
     # at 20 particles per wavelength the paper scheme damps the vortex about 5x too fast (measured
-    # nu_eff ~ 5 nu: acoustic noise of the weakly compressible start); it must still decay, not grow
-    assert 0.3 * exact < err["amplitude"] < exact * 1.02
-    assert err["l2_error"] < 0.9
+    # nu_eff = 5.2 nu, amplitude 0.43 against 0.85: acoustic noise of the weakly compressible
+    # start); it must decay (not grow) and by no more than 8x the physical viscosity
+    assert err["amplitude"] < exact
+    assert 1.0 < err["nu_effective"] / 0.01 < 8.0
+    assert err["l2_error"] < 0.85
 
 
 def test_validate_report_only_without_runs(tmp_path):

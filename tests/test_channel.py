@@ -23,7 +23,11 @@ def test_coarse_cylinder_drag_positive_and_lift_small(cylinder_run):
     late = c["time"] > 1.0
     cd, cl = c["cd"][late].mean(), c["cl"][late].mean()
     assert np.all(np.isfinite(c["cd"]))
-    assert cd > 0.05                                           # fluid pushes the cylinder downstream
+    # Re 20 in the confined channel: C_D about 2.4-3 (OpenFOAM, free-slip walls: 2.364; no-slip walls
+    # are higher); this toy gave 2.52 with 35 % viscous (the reference: 39 %). A sign error, a factor
+    # of two or a missing part of the force falls outside these bounds
+    assert 1.5 < cd < 4.0
+    assert 0.2 < c["cd_viscous"][late].mean() / cd < 0.6
     assert abs(cl) < 0.1 * cd                                  # symmetric steady wake at Re 20
     assert c["cd_pressure"][late].mean() > 0 and c["cd_viscous"][late].mean() > 0
 

@@ -38,7 +38,7 @@ def test_stable_run_reports_its_warnings(tmp_path):
     summary = run_headless(small_scene(t_end=0.4, **GENTLE), None, "cpu")
     stab = summary["stability"]
     assert summary["status"] == "ok" and stab["checks"] >= 2
-    assert 0.0 < stab["max_density_error"] < 0.3 and 0.0 <= stab["max_mach"] < 0.2
+    assert 0.0 < stab["max_density_error"] < 0.3 and 0.005 < stab["max_mach"] < 0.2   # the start-up moves the fluid
     assert set(stab["warnings"]) == {"density_over_1pct", "mach_over_0.1", "penetrations", "force_limit"}
 
 
