@@ -37,6 +37,15 @@ def main_validate(args) -> int:
             print("taichi-sph validate: interrupted; finished cases are kept and reused by the next run", file=sys.stderr)
             return 130
     path = write_report(cases, results, out, args.quick)
-    failed = [c.name for c in cases if results.get(c.name, {}).get("status") != "ok"]
-    print(f"wrote {path}, {out / 'validation.json'} and the plots" + (f"; not ok: {', '.join(failed)}" if failed else ""))
-    return 0 if not failed else 3
+    # exit 0 only when every case behaved as declared: ok, or its declared divergence, or (long
+    # cases on this machine) not run
+    wrong = [f"{c.name} ({c.outcome(results)}, declared {c.meta.get('expect', 'ok')})" for c in cases
+             if not c.as_declared(results)]
+    findings = [f"{c.name} {c.meta['expect']}: {c.meta.get('expect_why', '')}" for c in cases
+                if c.meta.get("expect") and c.as_declared(results)]
+    print(f"wrote {path}, {out / 'validation.json'} and the plots")
+    for line in findings:
+        print(f"  as declared, {line}")
+    if wrong:
+        print(f"not as declared: {', '.join(wrong)}")
+    return 0 if not wrong else 3

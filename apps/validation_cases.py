@@ -25,11 +25,25 @@ SHEDDING_RE = 60   # from this Re on, runs are longer so that St has enough peri
 
 @dataclass(frozen=True)
 class Case:
+    """One validation run. ``meta["expect"]``: its declared outcome when that is not "ok" (a known
+    divergence is a finding, declared with ``meta["expect_why"]``); a ``meta["skip"]`` case is
+    declared "not run" unless a finished run of it is in its folder."""
     name: str
     group: str                     # paper_table, ladder, unbounded, poiseuille, taylor_green
     scene: str | None              # scene file (None: the paper's case)
     overrides: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
+
+    def outcome(self, results: dict) -> str:
+        """What happened to this case: the status of its run, "not run" or "missing"."""
+        status = results.get(self.name, {}).get("status")
+        return status or ("not run" if self.meta.get("skip") else "missing")
+
+    def as_declared(self, results: dict) -> bool:
+        outcome = self.outcome(results)
+        if self.meta.get("skip"):
+            return outcome in ("not run", "ok")
+        return outcome == self.meta.get("expect", "ok")
 
     def resolved(self):
         return load_scene(self.scene, {k: str(v) for k, v in self.overrides.items()})
@@ -97,7 +111,11 @@ def build_cases(quick: bool = False) -> list[Case]:
         timing = _cylinder_timing(re, quick)
         timing["t_end"] += WIDE_RAMP_S - (QUICK_RAMP_S if quick else RAMP_S)
         ov.update(timing)
-        cases.append(Case(f"unbounded_re{re}", "unbounded", wide, ov, {"re": re, "dp": dp, "d_over_dp": 0.25 / dp}))
+        meta = {"re": re, "dp": dp, "d_over_dp": 0.25 / dp}
+        if quick and re == 100:   # measured at 419fed6: density 1420 kg/m^3 near the inlet at t = 7.0 s
+            meta.update(expect="diverged", expect_why="the paper scheme at D/dp = 4 in the 8 m column diverges "
+                                                      "near the inlet during the start-up")
+        cases.append(Case(f"unbounded_re{re}", "unbounded", wide, ov, meta))
     # 4. analytic scenes, the paper's viscosity (approaching pairs) and the all-pairs form
     for group, scene, dps in (("poiseuille", "poiseuille.toml", (0.05, 0.025) if quick else (0.05, 0.025, 0.0125)),
                               ("taylor_green", "taylor_green.toml", (0.05, 0.025) if quick else (0.04, 0.02, 0.01))):

@@ -18,7 +18,10 @@ def test_validate_quick_regenerates_a_report(tmp_path):
         assert row in text
     assert "Poiseuille" in text and "Taylor–Green" in text and (out / "error_vs_runtime.png").exists()
     data = json.loads((out / "validation.json").read_text())
-    assert data["cost"]["finished"] >= data["cost"]["cases"] - 3, proc.stderr[-2000:]
+    from taichi_sph_apps.validation_cases import build_cases
+    declared = sum(1 for c in build_cases(quick=True) if c.meta.get("expect"))
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]   # every case as declared
+    assert data["cost"]["finished"] == data["cost"]["cases"] - declared
 
 
 def test_stability_quick_regenerates_the_matrix(tmp_path):

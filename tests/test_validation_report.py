@@ -168,3 +168,20 @@ def test_a_long_case_finished_elsewhere_counts_in_the_report(tmp_path):
     row = io.coefficients(case)
     assert row["status"] == "ok" and row["cd"] == 2.37
     assert CaseOutputs({}, tmp_path).base(case)["status"] == "not run"
+
+
+def test_validate_exits_0_only_when_every_case_behaves_as_declared():
+    """A declared divergence that diverges is a finding, not a failure; one that runs clean, an
+    undeclared divergence or a missing case is not as declared."""
+    from taichi_sph_apps.validation_cases import Case, build_cases
+    quick = build_cases(quick=True)
+    declared = [c for c in quick if c.meta.get("expect") == "diverged"]
+    assert [c.name for c in declared] == ["unbounded_re100"] and declared[0].meta["expect_why"]
+    plain = Case("a", "ladder", None, {}, {})
+    known = Case("b", "unbounded", None, {}, {"expect": "diverged", "expect_why": "measured"})
+    long = Case("c", "accurate_ladder", None, {}, {"skip": "too long here"})
+    assert plain.as_declared({"a": {"status": "ok"}}) and not plain.as_declared({"a": {"status": "diverged"}})
+    assert not plain.as_declared({})                                      # missing
+    assert known.as_declared({"b": {"status": "diverged"}}) and not known.as_declared({"b": {"status": "ok"}})
+    assert long.as_declared({}) and long.as_declared({"c": {"status": "ok"}})
+    assert not long.as_declared({"c": {"status": "diverged"}})
