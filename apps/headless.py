@@ -298,7 +298,9 @@ def format_report(summary: dict) -> str:
         f"..{num(summary['average_to_s'], '{:.2f}')} s)",
         f"C_L         mean {num(summary['cl_mean'])}, rms {num(summary['cl_rms'])}, "
         f"amplitude {num(summary['cl_amplitude'])}",
-        f"St          {num(summary['st'])}" + ("  (steady wake: no shedding peak)" if summary["st"] is None else ""),
+        f"St          {num(summary['st'])}" + ("  (steady wake: no shedding peak)" if summary["st"] is None else
+                                              f" ± {summary.get('st_uncertainty') or 0:.4f} (peak {summary.get('shedding_snr') or 0:.0f}"
+                                              f" times the band's noise floor)"),
         f"particles   {summary['particles']} (fluid {counts['fluid']}, wall {counts['wall']}, body {counts['body']}, "
         f"inflow {counts['inflow']}, outflow {counts['outflow']})",
         f"steps       {summary['steps']} (dt = {summary['dt_s']:.4g} s), simulated {summary['sim_time_s']:.3f} s",

@@ -1,7 +1,8 @@
 """Force coefficients, their time averages and the Strouhal number, in NumPy.
 
 C_D = F_x / (1/2 rho0 U^2 D), C_L = F_y / (1/2 rho0 U^2 D), with U the mean inflow speed and D the
-body diameter (per metre of span in 2D). St = f D / U from the dominant frequency of C_L.
+body diameter (per metre of span in 2D). St = f D / U from the spectral peak of C_L inside the
+physical band of shedding, with a signal-to-noise test and its uncertainty (:func:`shedding`).
 """
 from __future__ import annotations
 
@@ -16,40 +17,90 @@ def coefficients(history: dict, rho0: float, u_ref: float, l_ref: float) -> dict
             "cd_pressure": history["fx_pressure"] / q, "cd_viscous": history["fx_viscous"] / q}
 
 
-def strouhal(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float,
-             min_periods: float = 3.0, min_band_fraction: float = 0.3, min_amplitude: float = 0.02):
-    """Strouhal number from the spectral peak of C_L, or None when there is no clear shedding.
+ST_BAND = (0.05, 0.5)   # St = f D / U of vortex shedding behind bluff bodies, confined or not
+# peak power over the median power of the band: measured 97 for the shedding of view_shedding.toml
+# (Re 100, D/dp 5) and 3 and 10 for the steady wake of quick_cylinder.toml (Re 20; on llvmpipe
+# and on the CPU); the largest of ~30 bins of pure noise reaches about 5-10 over their median
+MIN_SNR = 30.0
 
-    The signal is detrended and Hann-windowed; the peak bin is refined by fitting a parabola to
-    the log power of the three bins around it (sub-bin interpolation). The wake counts as steady
-    (None) when the peak holds less than ``min_band_fraction`` of the fluctuating power, its
-    amplitude is below ``min_amplitude`` or the window holds fewer than ``min_periods`` periods.
-    Returns (St, frequency, band amplitude).
-    """
-    n = len(cl)
-    if n < 16:
-        return None, None, 0.0
+
+def _spectrum(time: np.ndarray, signal: np.ndarray):
+    """Hann-windowed power spectrum of the detrended signal: (freqs, power)."""
+    n = len(signal)
     dt = float(np.median(np.diff(time)))
-    signal = cl - np.mean(cl)
-    signal = signal - np.polyval(np.polyfit(time - time[0], signal, 1), time - time[0])
-    window = np.hanning(n)
-    power = np.abs(np.fft.rfft(signal * window)) ** 2
-    freqs = np.fft.rfftfreq(n, dt)
+    x = signal - np.mean(signal)
+    x = x - np.polyval(np.polyfit(time - time[0], x, 1), time - time[0])
+    power = np.abs(np.fft.rfft(x * np.hanning(n))) ** 2
     power[0] = 0.0
-    k = int(np.argmax(power))
-    if k == 0 or k >= len(power) - 1:
-        return None, None, 0.0
+    return np.fft.rfftfreq(n, dt), power, x
+
+
+def _band_peak(freqs, power, lo: float, hi: float):
+    """(sub-bin peak frequency, peak index, snr) of the largest peak with lo <= f <= hi, or None.
+
+    The peak bin is refined by a parabola through the log power of the three bins around it; the
+    signal-to-noise ratio is the peak's power over the median power of the band (the noise floor
+    there: a narrow peak does not move a median)."""
+    inside = np.flatnonzero((freqs >= lo) & (freqs <= hi))
+    inside = inside[(inside >= 1) & (inside < len(power) - 1)]
+    if len(inside) < 3:
+        return None
+    k = int(inside[np.argmax(power[inside])])
     a, b, c = np.log(power[k - 1: k + 2] + 1e-300)
     shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
-    f_peak = (k + shift) * (freqs[1] - freqs[0])
-    band = slice(max(k - 2, 1), k + 3)
-    fraction = power[band].sum() / power[1:].sum() if power[1:].sum() > 0 else 0.0
-    # amplitude of a sinusoid with the band's share of the variance
-    amplitude = math.sqrt(2.0 * fraction * np.var(signal))
+    floor = float(np.median(power[inside]))
+    snr = float(power[k] / floor) if floor > 0 else math.inf
+    return (k + shift) * (freqs[1] - freqs[0]), k, snr
+
+
+def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_periods: float = 3.0,
+             min_amplitude: float = 0.02, min_snr: float = MIN_SNR, band=ST_BAND) -> dict:
+    """Vortex shedding in the lift: St = f D / U with its uncertainty, or st None (steady wake).
+
+    The peak is searched only inside the physical band ``band`` of St (0.05-0.5: shedding behind
+    bluff bodies from Re ~ 50 up, confined or not), so particle noise at higher frequencies, which
+    can hold more power than the shedding, does not hide it. The wake counts as shedding when the
+    peak stands ``min_snr`` times above the band's median power, its amplitude (from the power
+    within two bins of the peak) is at least ``min_amplitude`` and the window holds at least
+    ``min_periods`` periods. The uncertainty of St is the larger of half a frequency bin (1/(2T))
+    and half the difference between the peaks of the window's two halves.
+    Returns {"st", "frequency_hz", "amplitude", "snr", "st_uncertainty"}.
+    """
+    out = {"st": None, "frequency_hz": None, "amplitude": 0.0, "snr": None, "st_uncertainty": None}
+    n = len(cl)
+    if n < 16:
+        return out
+    freqs, power, x = _spectrum(time, cl)
+    to_f = u_ref / l_ref
+    peak = _band_peak(freqs, power, band[0] * to_f, band[1] * to_f)
+    if peak is None:
+        return out
+    f_peak, k, snr = peak
+    # amplitude of a sinusoid with the peak band's share of the variance
+    total = power[1:].sum()
+    near = power[max(k - 2, 1): k + 3].sum()
+    amplitude = math.sqrt(2.0 * (near / total if total > 0 else 0.0) * np.var(x))
+    out.update(amplitude=amplitude, snr=snr)
     duration = time[-1] - time[0]
-    if fraction < min_band_fraction or amplitude < min_amplitude or f_peak * duration < min_periods:
-        return None, None, amplitude
-    return f_peak * l_ref / u_ref, f_peak, amplitude
+    if snr < min_snr or amplitude < min_amplitude or f_peak * duration < min_periods:
+        return out
+    spread = 0.0
+    half = n // 2
+    if half >= 16:
+        halves = [_band_peak(*_spectrum(time[s], cl[s])[:2], band[0] * to_f, band[1] * to_f)
+                  for s in (slice(0, half), slice(half, n))]
+        if all(h is not None for h in halves):
+            spread = 0.5 * abs(halves[0][0] - halves[1][0])
+    df = 0.5 / duration
+    out.update(st=f_peak / to_f, frequency_hz=f_peak, st_uncertainty=max(df, spread) / to_f)
+    return out
+
+
+def strouhal(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_periods: float = 3.0,
+             min_amplitude: float = 0.02):
+    """(St, frequency, amplitude) of :func:`shedding` (St and frequency None for a steady wake)."""
+    s = shedding(time, cl, l_ref, u_ref, min_periods=min_periods, min_amplitude=min_amplitude)
+    return s["st"], s["frequency_hz"], s["amplitude"]
 
 
 def summarise_forces(coeffs: dict, window: float, l_ref: float, u_ref: float) -> dict:
@@ -57,10 +108,11 @@ def summarise_forces(coeffs: dict, window: float, l_ref: float, u_ref: float) ->
     t = coeffs["time"]
     if len(t) == 0:
         return {k: None for k in ("cd", "cd_pressure", "cd_viscous", "cl_mean", "cl_rms", "cl_amplitude",
-                                  "st", "shedding_frequency_hz", "average_from_s", "average_to_s")}
+                                  "st", "st_uncertainty", "shedding_snr", "shedding_frequency_hz",
+                                  "average_from_s", "average_to_s")}
     sel = t >= t[-1] - window
     cl = coeffs["cl"][sel]
-    st, f, band_amp = strouhal(t[sel], cl, l_ref, u_ref)
+    shed = shedding(t[sel], cl, l_ref, u_ref)
     # C_L amplitude: half the peak-to-peak of C_L smoothed over a quarter of D/U (removes the
     # particle noise, keeps any shedding, whose period is about 6 D/U)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
@@ -73,8 +125,10 @@ def summarise_forces(coeffs: dict, window: float, l_ref: float, u_ref: float) ->
         "cl_mean": float(np.mean(cl)),
         "cl_rms": float(np.sqrt(np.mean((cl - np.mean(cl)) ** 2))),
         "cl_amplitude": float(0.5 * (smooth.max() - smooth.min())) if len(smooth) else 0.0,
-        "st": None if st is None else float(st),
-        "shedding_frequency_hz": None if f is None else float(f),
+        "st": shed["st"],
+        "st_uncertainty": shed["st_uncertainty"],
+        "shedding_snr": shed["snr"],
+        "shedding_frequency_hz": shed["frequency_hz"],
         "average_from_s": float(t[sel][0]),
         "average_to_s": float(t[sel][-1]),
     }

@@ -1,0 +1,48 @@
+"""Shedding detection on synthetic lift signals: found under particle noise that holds more power
+than the shedding (at 10 times its frequency), with St within its stated uncertainty; pure noise
+and a steady wake with small noise give no St."""
+import numpy as np
+import pytest
+
+from taichi_sph.diagnostics import shedding, summarise_forces
+
+D, U = 0.25, 1.0
+
+
+def _signal(st, amplitude, noise, seconds=12.0, dt=0.0015, seed=1):
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, seconds, dt)
+    f = st * U / D
+    cl = amplitude * np.sin(2 * np.pi * f * t + 0.3)
+    # particle noise: a band of high-frequency content (about 10 times the shedding frequency),
+    # plus white noise at a tenth of its rms across the whole spectrum, the shedding band included
+    high = np.fft.irfft(np.fft.rfft(rng.normal(size=len(t))) * (np.fft.rfftfreq(len(t), dt) > 5 * f), len(t))
+    return t, cl + noise * high / np.std(high) + 0.1 * noise * rng.normal(size=len(t))
+
+
+def test_shedding_under_stronger_high_frequency_noise_is_found():
+    t, cl = _signal(0.2, 0.28, noise=0.9)       # noise rms 0.9 against a shedding rms of 0.2
+    s = shedding(t, cl, D, U)
+    assert s["st"] is not None and s["snr"] > 10
+    assert abs(s["st"] - 0.2) <= s["st_uncertainty"] and s["st_uncertainty"] < 0.02
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
+def test_noise_alone_and_a_steady_wake_give_no_st(seed):
+    t, cl = _signal(0.2, 0.0, noise=0.5, seed=seed)
+    assert shedding(t, cl, D, U)["st"] is None
+    t, cl = _signal(0.2, 0.005, noise=0.01)     # below the amplitude a wake needs to count as shedding
+    assert shedding(t, cl, D, U)["st"] is None
+
+
+def test_a_frequency_outside_the_physical_band_is_not_shedding():
+    t, cl = _signal(0.9, 0.3, noise=0.0)        # St 0.9: no bluff-body shedding is that fast
+    assert shedding(t, cl, D, U)["st"] is None
+
+
+def test_the_summary_reports_st_with_uncertainty_and_snr():
+    t, cl = _signal(0.18, 0.4, noise=0.3)
+    coeffs = {"time": t, "cd": np.full_like(t, 1.4), "cl": cl, "cd_pressure": np.full_like(t, 1.0),
+              "cd_viscous": np.full_like(t, 0.4)}
+    out = summarise_forces(coeffs, 10.0, D, U)
+    assert out["st"] == pytest.approx(0.18, abs=out["st_uncertainty"]) and out["shedding_snr"] > 10
