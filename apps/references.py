@@ -12,7 +12,7 @@ PAPER_SPH_ST = {60: 0.172, 80: 0.195, 100: 0.212}
 PAPER_QUOTED_EXPERIMENT_ST = {60: 0.130, 80: 0.149, 100: 0.162}
 
 # Mesh-converged OpenFOAM v1912 solution of exactly the paper's channel with FREE-SLIP side walls
-# (shared/reference/seed-channel-freeslip.md: simpleFoam/pimpleFoam, O-grids of 30-102 k cells,
+# (assets/references/channel_freeslip_openfoam.md: simpleFoam/pimpleFoam, O-grids of 30-102 k cells,
 # C_D converged to 0.05 %, St to 0.27 %). The blockage-matched reference for the channel.
 CHANNEL_FREESLIP = {
     20: {"cd": 2.364, "cd_pressure": 1.439, "cd_viscous": 0.925, "wake_length": 0.903},
@@ -23,7 +23,7 @@ CHANNEL_FREESLIP = {
     100: {"cd": 1.457, "cd_pressure": 1.089, "cd_viscous": 0.368, "cl_amplitude": 0.368, "st": 0.1761},
 }
 CHANNEL_FREESLIP_SOURCE = ("OpenFOAM v1912, mesh-converged, paper's channel with free-slip side walls "
-                           "(shared/reference/seed-channel-freeslip.md)")
+                           "(assets/references/channel_freeslip_openfoam.md)")
 
 # Unbounded cylinder (ranges from the literature collected in PAPER.md: Tritton 1959, Dennis & Chang
 # 1970, Fornberg 1980, Park et al. 1998, Williamson 1996).

@@ -22,3 +22,23 @@ def test_schafer_turek_and_the_wide_domain_are_recognised():
     assert ref["errors"]["cl_amplitude"] == 0.0
     assert reference_for(load_scene("assets/scenes/unbounded_cylinder.toml", {"domain.width": "5.0",
                                                                            "body.center_y": "2.5"})) is None
+
+
+def test_the_channel_reference_table_is_the_one_kept_in_the_repository():
+    """Every value of CHANNEL_FREESLIP is read back from the reference's own table, which lives in
+    assets/references/ (not outside the project)."""
+    from pathlib import Path
+
+    from taichi_sph_apps.references import CHANNEL_FREESLIP, CHANNEL_FREESLIP_SOURCE
+    path = Path(__file__).resolve().parents[1] / "assets" / "references" / "channel_freeslip_openfoam.md"
+    assert str(path.relative_to(path.parents[2])) in CHANNEL_FREESLIP_SOURCE
+    columns = ["cd", "cd_pressure", "cd_viscous", "cl_amplitude", "cl_rms", "st", "wake_length"]
+    rows = {}
+    for line in path.read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 8 and cells[0].isdigit():
+            rows[int(cells[0])] = {k: float(v) for k, v in zip(columns, cells[1:]) if v not in ("–", "-")}
+    assert set(rows) == set(CHANNEL_FREESLIP)
+    for re, values in CHANNEL_FREESLIP.items():
+        for key, value in values.items():
+            assert rows[re][key] == value, (re, key)
