@@ -266,7 +266,8 @@ def plot_scaling(report: dict, path: Path) -> None:
     ax.loglog(n, t, "o", label="channel past the cylinder")
     for c in report["cases"]:
         if c["case"] == "paper_cylinder":
-            ax.loglog([c["particles"]], [c["ms_per_step"]], "s", color="C3", label="paper case, dp = 0.02 (after the warm-up)")
+            ax.loglog([c["particles"]], [c["ms_per_step"]], "s", color="C3",
+                      label="paper case, dp = 0.02 (after the warm-up)")
     if fit:
         nn = np.geomspace(n.min(), n.max(), 50)
         ax.loglog(nn, fit["a_ms"] * nn ** fit["exponent_k"], "-", color="C1",
@@ -332,7 +333,8 @@ def format_report(report: dict) -> str:
     gpu = f"{m['gpu']}, " if m.get("gpu") else ""
     lines = [f"taichi-sph bench on {report['arch']} ({gpu}{m['cpu_model']}, {m['cores']} cores; "
              f"load average {m['load_average_start']} -> {m['load_average_end']}), precision: {report['precision']}"]
-    lines.append(f"{'case':>16} {'particles':>10} {'steps':>6} {'ms/step':>9} {'M p-steps/s':>12} {'B/particle':>11}  health")
+    lines.append(f"{'case':>16} {'particles':>10} {'steps':>6} {'ms/step':>9} {'M p-steps/s':>12} "
+                 f"{'B/particle':>11}  health")
     for c in report["cases"]:
         h = c["health"]
         lines.append(f"{c['case']:>16} {c['particles']:>10} {c['steps']:>6} {c['ms_per_step']:>9.3f} "
@@ -342,7 +344,8 @@ def format_report(report: dict) -> str:
         if c["kernels"]:
             lines.append(f"kernels of {c['case']} (ms per step, share of kernel time, tasks per step):")
             for k in c["kernels"][:10]:
-                lines.append(f"  {k['kernel']:>28} {k['ms_per_step']:8.3f}  {100 * (k['share'] or 0):5.1f} %  {k['tasks_per_step']:.2f}")
+                lines.append(f"  {k['kernel']:>28} {k['ms_per_step']:8.3f}  {100 * (k['share'] or 0):5.1f} %  "
+                             f"{k['tasks_per_step']:.2f}")
             lines.append(f"  {'sum of kernels':>28} {c['kernel_ms_per_step']:8.3f}  (wall {c['ms_per_step']:.3f}: "
                          f"the rest is Python and launch overhead)")
     fit = report["scaling"]

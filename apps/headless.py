@@ -108,7 +108,8 @@ class StabilityMonitor:
         mach = float(speed[i_v] / scene.c0)
         self.max_mach = max(self.max_mach, mach)
         if mach > MACH_DIVERGED:
-            raise Diverged(f"Mach number {mach:.3g} (|v| = {speed[i_v]:.4g} m/s, c0 = {scene.c0:.4g} m/s) {where}, {at(i_v)}")
+            raise Diverged(f"Mach number {mach:.3g} (|v| = {speed[i_v]:.4g} m/s, c0 = {scene.c0:.4g} m/s) {where}, "
+                           f"{at(i_v)}")
         lo, hi = sim.layout.box_lo, sim.layout.box_hi
         outside = fluid & ((x[:, 0] < lo[0]) | (x[:, 0] > hi[0]) | (x[:, 1] < lo[1]) | (x[:, 1] > hi[1]))
         if scene.has_walls:
@@ -116,10 +117,12 @@ class StabilityMonitor:
         if outside.any():
             i = int(np.argmax(outside))
             raise Diverged(f"fluid particle left the domain {where}, {at(i)}")
-        c_max = scene.c0 * float(np.max(np.where(fluid, rho / scene.fluid.rho0, 0.0))) ** (0.5 * (scene.fluid.gamma - 1))
+        rho_max = float(np.max(np.where(fluid, rho / scene.fluid.rho0, 0.0)))
+        c_max = scene.c0 * rho_max ** (0.5 * (scene.fluid.gamma - 1))
         dt_acoustic = scene.h / (c_max + speed[i_v])
         if sim.dt > dt_acoustic:
-            raise Diverged(f"dt {sim.dt:.3g} s exceeds the acoustic limit h/(c_max + |v|_max) = {dt_acoustic:.3g} s {where}, "
+            raise Diverged(f"dt {sim.dt:.3g} s exceeds the acoustic limit h/(c_max + |v|_max) = {dt_acoustic:.3g} s "
+                           f"{where}, "
                            f"fastest {at(i_v)}")
         acc = sim.state.acc.to_numpy()[: len(fluid)]
         a = np.where(fluid, np.hypot(acc[:, 0], acc[:, 1]), 0.0)
@@ -127,7 +130,8 @@ class StabilityMonitor:
         if a[i_a] > 0:
             dt_force = 0.25 * math.sqrt(scene.h / a[i_a])
             if sim.dt > 4.0 * dt_force:
-                raise Diverged(f"dt {sim.dt:.3g} s exceeds the force limit 0.25 sqrt(h/|a|) = {dt_force:.3g} s four times over "
+                raise Diverged(f"dt {sim.dt:.3g} s exceeds the force limit 0.25 sqrt(h/|a|) = {dt_force:.3g} s "
+                               f"four times over "
                                f"{where}, {at(i_a)} (|a| = {a[i_a]:.3g} m/s^2)")
             if sim.dt > dt_force:
                 self.warnings["force_limit"] += 1
@@ -144,7 +148,8 @@ class StabilityMonitor:
                 self.max_penetrating = max(self.max_penetrating, count)
 
     def report(self) -> dict:
-        return {"checks": self.checks, "every_steps": CHECK_EVERY_STEPS, "quick_every_steps": QUICK_CHECK_STEPS, "warnings": dict(self.warnings),
+        return {"checks": self.checks, "every_steps": CHECK_EVERY_STEPS, "quick_every_steps": QUICK_CHECK_STEPS,
+                "warnings": dict(self.warnings),
                 "max_density_error": self.max_density_error, "max_mach": self.max_mach,
                 "max_particles_inside_body": self.max_penetrating}
 
@@ -167,14 +172,16 @@ def parse_checkpoint_every(text: str | None) -> tuple[str, float] | None:
         else:
             value, unit = float(int(t)), "steps"
     except ValueError:
-        raise ValueError(f"--checkpoint-every: expected SECONDS (e.g. 600s, 10min) or STEPS (e.g. 5000), got {text!r}") from None
+        raise ValueError(f"--checkpoint-every: expected SECONDS (e.g. 600s, 10min) or STEPS (e.g. 5000), "
+                         f"got {text!r}") from None
     if not value > 0:
         raise ValueError(f"--checkpoint-every: must be positive, got {text!r}")
     return unit, value
 
 
 def run_headless(scene: Scene, out: Path | None, arch: str, stream=sys.stderr, *, checkpoint_every=None,
-                 resume_state: dict | None = None, deterministic: bool = False, stop_after_steps: int | None = None) -> dict:
+                 resume_state: dict | None = None, deterministic: bool = False,
+                 stop_after_steps: int | None = None) -> dict:
     """Run ``scene`` to its end time (or ``stop_after_steps``) and return the summary.
 
     ``checkpoint_every``: ("seconds"|"steps", value) from :func:`parse_checkpoint_every`;
@@ -298,9 +305,10 @@ def format_report(summary: dict) -> str:
         f"..{num(summary['average_to_s'], '{:.2f}')} s)",
         f"C_L         mean {num(summary['cl_mean'])}, rms {num(summary['cl_rms'])}, "
         f"amplitude {num(summary['cl_amplitude'])}",
-        f"St          {num(summary['st'])}" + ("  (steady wake: no shedding peak)" if summary["st"] is None else
-                                              f" ± {summary.get('st_uncertainty') or 0:.4f} (peak {summary.get('shedding_snr') or 0:.0f}"
-                                              f" times the band's noise floor)"),
+        f"St          {num(summary['st'])}" + (
+            "  (steady wake: no shedding peak)" if summary["st"] is None else
+            f" ± {summary.get('st_uncertainty') or 0:.4f} (peak {summary.get('shedding_snr') or 0:.0f} times the "
+            f"band's noise floor)"),
         f"particles   {summary['particles']} (fluid {counts['fluid']}, wall {counts['wall']}, body {counts['body']}, "
         f"inflow {counts['inflow']}, outflow {counts['outflow']})",
         f"steps       {summary['steps']} (dt = {summary['dt_s']:.4g} s), simulated {summary['sim_time_s']:.3f} s",
@@ -319,7 +327,8 @@ def format_report(summary: dict) -> str:
     stab = summary.get("stability")
     if stab:
         w = stab["warnings"]
-        lines.append(f"stability   max |rho/rho0 - 1| {100 * stab['max_density_error']:.2f} %, max Mach {stab['max_mach']:.3f}; "
-                     f"warnings in {stab['checks']} checks: density > 1 % {w['density_over_1pct']}, Mach > 0.1 {w['mach_over_0.1']}, "
+        lines.append(f"stability   max |rho/rho0 - 1| {100 * stab['max_density_error']:.2f} %, "
+                     f"max Mach {stab['max_mach']:.3f}; warnings in {stab['checks']} checks: "
+                     f"density > 1 % {w['density_over_1pct']}, Mach > 0.1 {w['mach_over_0.1']}, "
                      f"penetrations {w['penetrations']}, force limit {w['force_limit']}")
     return "\n".join(lines)

@@ -109,7 +109,10 @@ class LiveView:
         self._step_once = False
         self._renderers: dict[str, FrameRenderer] = {}
         self._last_frame_step = 0
-        width, height = (self.device_frame.width, self.device_frame.height) if self.device_frame else self.renderer().size
+        if self.device_frame is not None:
+            width, height = self.device_frame.width, self.device_frame.height
+        else:
+            width, height = self.renderer().size
         title = f"taichi-sph view: {sim.scene.name}"
         self.ggui = None
         if window == "ggui":

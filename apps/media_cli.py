@@ -105,7 +105,8 @@ def _resume_render(args):
         raise SceneError(str(exc)) from None
     options = header.get("extra", {}).get("render")
     if options is None:
-        raise SceneError(f"--resume: {args.resume} holds a checkpoint of `run`, not of `render` (use taichi-sph run --resume)")
+        raise SceneError(f"--resume: {args.resume} holds a checkpoint of `run`, not of `render` "
+                         f"(use taichi-sph run --resume)")
     args.field, args.every, args.fps = options["field"], options["every"], options["fps"]
     args.start, args.gif_width, args.formats = options["start_time"], options["gif_width"], ",".join(options["formats"])
     args.out = args.resume
@@ -204,7 +205,8 @@ def main_view(args) -> int:
         view.close()
         frames = view.frames
         status = "interrupted"
-        reason = f"{'SIGTERM' if isinstance(exc, Interrupted) else 'Ctrl-C'} at step {sim.step_count} (t = {sim.time:.4g} s)"
+        what = "SIGTERM" if isinstance(exc, Interrupted) else "Ctrl-C"
+        reason = f"{what} at step {sim.step_count} (t = {sim.time:.4g} s)"
     if args.out is not None:
         from .headless import build_summary, write_outputs
         from .run_loop import IgnoreTermination

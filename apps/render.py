@@ -469,7 +469,8 @@ class FrameSink:
             if image.width > self.gif_width:
                 image = image.resize((self.gif_width, round(image.height * self.gif_width / image.width)),
                                      Image.Resampling.LANCZOS)
-            self._gif_frames.append(image.quantize(colors=64, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
+            self._gif_frames.append(image.quantize(colors=64, method=Image.Quantize.MEDIANCUT,
+                                                   dither=Image.Dither.NONE))
         self.count += 1
 
     def close(self) -> list[str]:

@@ -68,9 +68,11 @@ def build_stability_cases(quick: bool = False) -> list[Case]:
     for name, what, scene, ov in (
             ("tg_baseline", "Taylor-Green, L/dp = 20", tg, tg_base),
             ("tg_gamma_1", "Taylor-Green, gamma = 1", tg, {**tg_base, "fluid.gamma": 1.0}),
-            ("tg_dt_x2", "Taylor-Green, dt = 2 x stable (forced)", tg, {**tg_base, "dt": 2 * tg_dt, "force_dt": "true"}),
+            ("tg_dt_x2", "Taylor-Green, dt = 2 x stable (forced)", tg,
+             {**tg_base, "dt": 2 * tg_dt, "force_dt": "true"}),
             ("poiseuille_baseline", "Poiseuille, W/dp = 20", pois, pois_base),
-            ("poiseuille_sound_speed_40U", "Poiseuille, c0 = 40 U", pois, {**pois_base, "fluid.sound_speed_factor": 40.0})):
+            ("poiseuille_sound_speed_40U", "Poiseuille, c0 = 40 U", pois,
+             {**pois_base, "fluid.sound_speed_factor": 40.0})):
         cases.append(Case(name, "stability", scene, ov, {"what": what, "scene": Path(scene).stem}))
     return cases
 
@@ -123,7 +125,8 @@ def stability_table(cases, results: dict, out: Path) -> list[dict]:
         row = {"case": case.name, "what": case.meta["what"], "status": s.get("status", "missing"),
                "reason": s.get("reason"), "steps": s.get("steps"), "dt_s": s.get("dt_s"),
                "max_density_error": stab.get("max_density_error"), "max_mach": stab.get("max_mach"),
-               "penetration_checks": warn.get("penetrations"), "max_particles_inside_body": stab.get("max_particles_inside_body"),
+               "penetration_checks": warn.get("penetrations"),
+               "max_particles_inside_body": stab.get("max_particles_inside_body"),
                "density_warnings": warn.get("density_over_1pct"), "mach_warnings": warn.get("mach_over_0.1"),
                "force_limit_warnings": warn.get("force_limit"), "checks": stab.get("checks"),
                "wall_time_s": s.get("wall_time_s")}
@@ -139,18 +142,22 @@ def render_stability(rows: list[dict], machine: str, revision: str, quick: bool)
         return "–" if x is None else fmt.format(x)
 
     lines = [f"# Stability matrix{' (quick)' if quick else ''}", "",
-             f"Written by `taichi-sph stability{' --quick' if quick else ''}`. Machine: {machine}. Code revision: {revision}.",
+             f"Written by `taichi-sph stability{' --quick' if quick else ''}`. Machine: {machine}. "
+             f"Code revision: {revision}.",
              "Toy cylinder: the paper's channel at dp = 0.05 m (D/dp = 5), 1.5 s damping, 8 s ramp; analytic scenes at "
-             "L/dp = 20. Density error = max |rho/rho0 - 1| over the fluid; penetrations = checks (every 100 steps) that "
-             "found fluid inside the body; C_D drift = change of mean C_D from the third to the last quarter of the run.",
+             "L/dp = 20. Density error = max |rho/rho0 - 1| over the fluid; penetrations = checks (every 100 "
+             "steps) that found fluid inside the body; C_D drift = change of mean C_D from the third to the last "
+             "quarter of the run.",
              "", "| case | what | result | step | dt [s] | max density error | max Mach | penetrations (max inside) | "
              "C_D | C_D drift | wall s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         result = "stable" if r["status"] == "ok" else r["status"]
-        pen = "–" if r["penetration_checks"] is None else f"{r['penetration_checks']} ({r['max_particles_inside_body']})"
+        pen = ("–" if r["penetration_checks"] is None
+               else f"{r['penetration_checks']} ({r['max_particles_inside_body']})")
         lines.append(f"| {r['case']} | {r['what']} | {result} | {f(r['steps'], '{:d}')} | {f(r['dt_s'], '{:.3g}')} | "
                      f"{f(r['max_density_error'], '{:.2%}')} | {f(r['max_mach'], '{:.3f}')} | {pen} | "
-                     f"{f(r.get('cd'), '{:.3f}')} | {f(r.get('cd_drift'), '{:+.2%}')} | {f(r['wall_time_s'], '{:.0f}')} |")
+                     f"{f(r.get('cd'), '{:.3f}')} | {f(r.get('cd_drift'), '{:+.2%}')} | "
+                     f"{f(r['wall_time_s'], '{:.0f}')} |")
     bad = [r for r in rows if r["status"] != "ok"]
     if bad:
         lines += ["", "## Why the unstable cases stopped", ""]
@@ -183,5 +190,6 @@ def main_stability(args) -> int:
     write_json(out / "stability.json", {"machine": machine, "revision": revision, "quick": args.quick, "cases": rows})
     write_atomic(out / "stability.md", render_stability(rows, machine, revision, args.quick))
     missing = [r["case"] for r in rows if r["status"] in ("missing", "failed")]
-    print(f"wrote {out / 'stability.md'} and {out / 'stability.json'}" + (f"; failed to run: {', '.join(missing)}" if missing else ""))
+    print(f"wrote {out / 'stability.md'} and {out / 'stability.json'}"
+          + (f"; failed to run: {', '.join(missing)}" if missing else ""))
     return 0 if not missing else 3

@@ -30,11 +30,13 @@ def main_validate(args) -> int:
     if args.report_only:
         results = {c.name: s for c in cases if (s := cached_summary(c, out)) is not None}
     else:
-        print(f"taichi-sph validate: {len(cases)} cases, {args.jobs} at a time, into {out}", file=sys.stderr, flush=True)
+        print(f"taichi-sph validate: {len(cases)} cases, {args.jobs} at a time, into {out}", file=sys.stderr,
+              flush=True)
         try:
             results = run_cases(cases, out, args.jobs, args.arch)
         except KeyboardInterrupt:
-            print("taichi-sph validate: interrupted; finished cases are kept and reused by the next run", file=sys.stderr)
+            print("taichi-sph validate: interrupted; finished cases are kept and reused by the next run",
+                  file=sys.stderr)
             return 130
     path = write_report(cases, results, out, args.quick)
     # exit 0 only when every case behaved as declared: ok, or its declared divergence, or (long

@@ -172,7 +172,8 @@ def accurate_cases(quick: bool = False) -> list[Case]:
             ov = _with_start(None, {**acc, "re": ABLATION_RE, "dp": 0.04, "domain.side_walls": "free_slip", **change},
                              DAMPING_S, RAMP_S)
             ov.update(_cylinder_timing(ABLATION_RE, quick))
-            cases.append(Case(f"ablation_no_{name}", "ablation", None, ov, {"re": ABLATION_RE, "off": name, "dp": 0.04}))
+            cases.append(Case(f"ablation_no_{name}", "ablation", None, ov,
+                              {"re": ABLATION_RE, "off": name, "dp": 0.04}))
     for group, scene, dps in (("poiseuille", "poiseuille.toml", (0.05, 0.025) if quick else (0.05, 0.025, 0.0125)),
                               ("taylor_green", "taylor_green.toml", (0.05, 0.025) if quick else (0.04, 0.02, 0.01))):
         for dp in dps:
@@ -285,9 +286,11 @@ def run_cases(cases: list[Case], out: Path, jobs: int, arch: str, stream=sys.std
             log = open(folder / "log.txt", "w")
             log.write(" ".join(cmd) + "\n")
             log.flush()
-            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                    env={**os.environ, "PYTHONUNBUFFERED": "1"})
             running.append((case, proc, time.perf_counter(), log))
-            print(f"validate: started {case.name} ({len(running)} running, {len(todo)} queued)", file=stream, flush=True)
+            print(f"validate: started {case.name} ({len(running)} running, {len(todo)} queued)", file=stream,
+                  flush=True)
         time.sleep(1.0)
         for item in list(running):
             case, proc, start, log = item

@@ -101,11 +101,11 @@ class BlockedScan:
                     running += value
         else:
             self._block_totals(values, self.n, levels[0])
-            for l in ti.static(range(depth - 1)):
-                self._block_totals(levels[l], sizes[l], levels[l + 1])
+            for lv in ti.static(range(depth - 1)):
+                self._block_totals(levels[lv], sizes[lv], levels[lv + 1])
             self._scan_top(levels[depth - 1], sizes[depth - 1])
-            for l in ti.static(range(depth - 2, -1, -1)):
-                self._spread(levels[l], sizes[l], levels[l + 1])
+            for lv in ti.static(range(depth - 2, -1, -1)):
+                self._spread(levels[lv], sizes[lv], levels[lv + 1])
             for k in range((self.n + self.block - 1) // self.block):
                 running = levels[0][k]
                 for c in range(k * self.block, ti.min((k + 1) * self.block, self.n)):
@@ -159,11 +159,11 @@ class BlockedSum:
         n = ti.min(count[None], self.n)
         if ti.static(depth > 0):
             self._first_block_sums(n, levels[0])
-            for l in ti.static(range(depth - 1)):
+            for lv in ti.static(range(depth - 1)):
                 n_l = n
-                for _ in ti.static(range(l + 1)):
+                for _ in ti.static(range(lv + 1)):
                     n_l = (n_l + block - 1) // block
-                self._block_sums(levels[l], n_l, levels[l + 1])
+                self._block_sums(levels[lv], n_l, levels[lv + 1])
         ti.loop_config(serialize=True)
         for _ in range(1):
             n_top = n

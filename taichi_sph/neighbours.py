@@ -94,7 +94,8 @@ class CellGrid:
         """Position folded back into the box on periodic axes."""
         for a in ti.static(range(2)):
             if ti.static(self.periodic[a]):
-                x[a] = self.lo[a] + (x[a] - self.lo[a]) - self.length[a] * ti.floor((x[a] - self.lo[a]) / self.length[a])
+                offset = x[a] - self.lo[a]
+                x[a] = self.lo[a] + offset - self.length[a] * ti.floor(offset / self.length[a])
         return x
 
     # ---- the sort -------------------------------------------------------------------------

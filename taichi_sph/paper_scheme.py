@@ -83,7 +83,8 @@ class PaperScheme(SchemeBase):
         for i in range(self.state.count[None]):
             zero = ti.math.vec2(0.0, 0.0)
             if p.kind[i] == FLUID:
-                acc = ti.Struct(v_i=p.v[i], vlag_i=p.v_prev[i], vx_i=p.v_xsph[i], rho_i=p.rho[i], p_i=self.state.p_over_rho2[i],
+                acc = ti.Struct(v_i=p.v[i], vlag_i=p.v_prev[i], vx_i=p.v_xsph[i], rho_i=p.rho[i],
+                                p_i=self.state.p_over_rho2[i],
                                 c_i=self.state.sound[i], dvdt=zero, drho=0.0, xsph=zero,
                                 f_p=zero, f_v=zero)
                 self.grid.for_each_neighbour(i, p.x, self._pair, acc)

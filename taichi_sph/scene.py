@@ -217,7 +217,8 @@ class Scene:
     def start_up_warnings(self) -> list[str]:
         """Conditions known to make a run fail, which are not input errors."""
         out = []
-        if self.has_inflow and self.has_walls and not self.dummy_walls and self.ramp_inlet_pressure > 0.3 * self.wall_pressure_margin:
+        if (self.has_inflow and self.has_walls and not self.dummy_walls
+                and self.ramp_inlet_pressure > 0.3 * self.wall_pressure_margin):
             out.append(f"start.ramp_steps: the ramp is fast: accelerating the fluid column needs about "
                        f"{self.ramp_inlet_pressure:.0f} Pa at the inlet, more than 30 % of the "
                        f"{self.wall_pressure_margin:.0f} Pa the walls hold beyond P_b; fluid may be pushed "

@@ -168,7 +168,8 @@ class Simulation:
     def load_state_dict(self, data: dict) -> None:
         """Continue from :meth:`state_dict` of a simulation of the same scene."""
         if abs(float(data["dt"]) - self.dt) > 1e-12 * self.dt:
-            raise ValueError(f"checkpoint time step {float(data['dt']):.6g} s differs from this scene's {self.dt:.6g} s")
+            raise ValueError(f"checkpoint time step {float(data['dt']):.6g} s differs from this scene's "
+                             f"{self.dt:.6g} s")
         records = data["records"]
         self.state.restore(records)
         self.step_count = int(data["step_count"])

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 STEPS = 200
-TOY = {"start.damping_steps": 10, "start.ramp_steps": 600, "output.force_every": 1}   # a gentle start: 0.2 U by step 200
+TOY = {"start.damping_steps": 10, "start.ramp_steps": 600, "output.force_every": 1}   # gentle: 0.2 U by step 200
 # name: (scene file under assets/scenes or None for the paper's case, overrides, Simulation options)
 CASES = {
     "paper_cylinder": ("paper_cylinder.toml", {"dp": 0.0625}, {}),

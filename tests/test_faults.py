@@ -40,7 +40,8 @@ def test_a_full_disk_gives_one_line_and_keeps_the_earlier_files(tmpfs):
     tmpfs = tmpfs("64k")        # full after the first files
     earlier = json.dumps({"status": "ok", "note": "an earlier run"})
     (tmpfs / "summary.json").write_text(earlier)
-    proc = subprocess.run(RUN + ["--set", "t_end=0.2", "--out", str(tmpfs)], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(RUN + ["--set", "t_end=0.2", "--out", str(tmpfs)], capture_output=True, text=True,
+                          timeout=300)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 3, proc.stderr
     assert "Traceback" not in proc.stderr and lines[-1].startswith("taichi-sph: error: cannot write")

@@ -63,7 +63,8 @@ def report(tmp_path_factory):
         results[name] = _summary(case, **values)
         (folder / "summary.json").write_text(json.dumps(results[name]))
         if name.startswith("accurate_unbounded_re20") or name.startswith("schafer_turek"):
-            np.savez(folder / "final_state.npz", **_wake_state(case.resolved(), 0.0845 if "schafer" in name else 0.2325))
+            length = 0.0845 if "schafer" in name else 0.2325
+            np.savez(folder / "final_state.npz", **_wake_state(case.resolved(), length))
     # a diverged run is not handed over by --report-only: the report finds it in its folder
     walls = cases["ablation_no_walls"]
     (out / "cases" / walls.name).mkdir(parents=True)
@@ -135,7 +136,8 @@ def test_confinement_wide_domain_and_schafer_turek(report):
     st = next(r for r in acc["schafer_turek"] if r["scheme"] == "accurate" and r["d_over_dp"] == 10)
     assert st["recirculation_length_m"] == pytest.approx(0.0845, abs=0.003)
     assert st["err_cl"] == pytest.approx(0.03 / 0.0106 - 1.0) and st["in_range_cl"] is False
-    assert any("Accurate scheme, Schafer-Turek 2D-1 D/dp 10 C_L: C_L 0.03 is +183.0 %" in line for line in text.splitlines())
+    expected = "Accurate scheme, Schafer-Turek 2D-1 D/dp 10 C_L: C_L 0.03 is +183.0 %"
+    assert any(expected in line for line in text.splitlines())
 
 
 def test_pending_cases_render_and_the_report_is_written(report, monkeypatch):
