@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The accurate scheme's time-step study (issue 13): D/dp = 12.5 in the paper's channel with
+# free-slip walls, Re 20 and Re 100, at CFL factors dt c0 / h = 0.25 (the default), 0.375 and 0.5,
+# each with the same physical start (1.5 s damping, 6 s ramp) and averaging window (10 s, 12 s).
+# Two runs side by side (about 45 min on 2 cores); finished cases are skipped, so rerunning it
+# after an interruption continues. Then: python scripts/cfl_table.py OUT > OUT/cfl_study.md
+#   usage: bash scripts/cfl_study.sh [OUT]   (default runs/cfl_study)
+set -u
+out=${1:-runs/cfl_study}
+mkdir -p "$out"
+one() {  # re cfl t_end window
+  local re=$1 cfl=$2 tend=$3 win=$4
+  local dt damp ramp dir=$out/re${1}_cfl${2}
+  dt=$(python3 -c "print($cfl * 1.5 * 0.02 / 10.0)")          # h = 1.5 dp, c0 = 10 U
+  damp=$(python3 -c "print(round(1.5 / $dt))"); ramp=$(python3 -c "print(round(6.0 / $dt))")
+  grep -q '"status": "ok"' "$dir/summary.json" 2>/dev/null && return
+  if [ -f "$dir/checkpoint.npz" ]; then
+    taichi-sph run --resume "$dir" --checkpoint-every 300s > "$dir.log" 2>&1
+  else
+    taichi-sph run --arch cpu --set scheme=accurate --set re="$re" --set dp=0.02 --set domain.side_walls=free_slip \
+      --set dt="$dt" --set force_dt=true --set start.damping_steps="$damp" --set start.ramp_steps="$ramp" \
+      --set t_end="$tend" --set output.average_window="$win" --out "$dir" --checkpoint-every 300s > "$dir.log" 2>&1
+  fi
+}
+(one 20 0.25 22.0 10.0; one 20 0.375 22.0 10.0; one 20 0.5 22.0 10.0) &
+(one 100 0.5 30.0 12.0; one 100 0.375 30.0 12.0; one 100 0.25 30.0 12.0) &
+wait
