@@ -408,11 +408,6 @@ class FrameRenderer:
 
 
 # ---- writing frames and animations -----------------------------------------------------------
-def _replace_atomic_bytes(path: Path, write) -> None:
-    """Write ``path`` through ``write(tmp_path)`` and rename (see outputs.replace_atomic)."""
-    replace_atomic(path, write, suffix=Path(path).suffix)
-
-
 class FrameSink:
     """Collects frames into PNG files, an MP4 (imageio-ffmpeg) and a GIF (Pillow).
 
@@ -460,8 +455,8 @@ class FrameSink:
         from PIL import Image
         if "png" in self.formats and write_png:
             path = self.out / "frames" / f"frame_{self.count:05d}.png"
-            _replace_atomic_bytes(path, lambda tmp: Image.fromarray(frame).save(tmp, format="PNG",
-                                                                                compress_level=1))
+            replace_atomic(path, lambda tmp: Image.fromarray(frame).save(tmp, format="PNG", compress_level=1),
+                           suffix=".png")
         if self._mp4 is not None:
             self._mp4.append_data(frame)
         if "gif" in self.formats:
@@ -488,7 +483,7 @@ class FrameSink:
                 os.unlink(self._mp4_tmp)
         if self._gif_frames:
             first, rest = self._gif_frames[0], self._gif_frames[1:]
-            _replace_atomic_bytes(self.out / "animation.gif", lambda tmp: first.save(
+            replace_atomic(self.out / "animation.gif", suffix=".gif", write=lambda tmp: first.save(
                 tmp, format="GIF", save_all=True, append_images=rest, duration=int(round(1000 / self.fps)),
                 loop=0, optimize=False, disposal=1))
             self.files.append("animation.gif")
