@@ -187,7 +187,7 @@ def main_view(args) -> int:
         return _error(exc)
     from taichi_sph.simulation import Simulation
     from .live_view import LiveView
-    from .run_loop import Interrupted, TerminationHandler
+    from .run_loop import Interrupted, TerminationHandler, interrupted_reason
     sim = Simulation(scene)
     try:
         view = LiveView(sim, args.field, args.every, show_gui=True, draw=args.draw, window=args.window,
@@ -205,8 +205,7 @@ def main_view(args) -> int:
         view.close()
         frames = view.frames
         status = "interrupted"
-        what = "SIGTERM" if isinstance(exc, Interrupted) else "Ctrl-C"
-        reason = f"{what} at step {sim.step_count} (t = {sim.time:.4g} s)"
+        reason = interrupted_reason(exc, sim)
     if args.out is not None:
         from .headless import build_summary, write_outputs
         from .run_loop import IgnoreTermination

@@ -28,6 +28,12 @@ class Interrupted(Exception):
     pass
 
 
+def interrupted_reason(exc: BaseException, sim) -> str:
+    """The reason of a run stopped by Ctrl-C (KeyboardInterrupt) or SIGTERM (:class:`Interrupted`)."""
+    what = "SIGTERM" if isinstance(exc, Interrupted) else "Ctrl-C"
+    return f"{what} at step {sim.step_count} (t = {sim.time:.4g} s)"
+
+
 class TerminationHandler:
     """SIGTERM raises :class:`Interrupted` in the main thread (Ctrl-C raises KeyboardInterrupt)."""
 
@@ -154,8 +160,7 @@ class RunLoop:
             except Diverged as exc:
                 return "diverged", str(exc)
             except (KeyboardInterrupt, Interrupted) as exc:
-                what = "SIGTERM" if isinstance(exc, Interrupted) else "Ctrl-C"
-                return "interrupted", f"{what} at step {sim.step_count} (t = {sim.time:.4g} s)"
+                return "interrupted", interrupted_reason(exc, sim)
         return "ok", None
 
     @property
