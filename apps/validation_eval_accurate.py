@@ -146,12 +146,7 @@ def add_runs_to_data(data: dict, folders, cases) -> list[str]:
             raise RunFolderError(f"{folder}: its scene is not the scene of any accurate-ladder or body case")
         if summary.get("status") != "ok":
             raise RunFolderError(f"{folder}: the run ended {summary.get('status')}, not ok")
-
-        class _Folder(CaseOutputs):   # this one case, read from its own folder
-            def folder(self, _case):
-                return folder
-
-        one = _Folder({case.name: summary}, folder)
+        one = CaseOutputs({case.name: summary}, folder, folders={case.name: folder})
         if case.group == "bodies":
             if "bodies" not in data["accurate"]:   # a report written before the bodies were cases
                 data["accurate"]["bodies"] = body_rows([c for c in cases if c.group == "bodies"],

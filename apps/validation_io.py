@@ -73,15 +73,18 @@ class CaseOutputs:
 
     A case the runner did not hand over (``--report-only`` reuses finished cases only) is looked
     up in its folder: a summary of the same scene that ended diverged or failed counts with its
-    status and reason; otherwise the case is pending (running now) or missing (not started)."""
+    status and reason; otherwise the case is pending (running now) or missing (not started).
+    ``folders`` names a case's folder where it is not OUT/cases/NAME (a run made outside
+    ``validate``)."""
 
-    def __init__(self, results: dict, out: Path):
+    def __init__(self, results: dict, out: Path, folders: dict | None = None):
         self.results = results
         self.out = out
+        self.folders = folders or {}
         self._disk: dict[str, dict] = {}
 
     def folder(self, case) -> Path:
-        return self.out / "cases" / case.name
+        return self.folders.get(case.name, self.out / "cases" / case.name)
 
     def summary(self, case) -> dict:
         if case.name in self.results:

@@ -21,16 +21,18 @@ ANALYTIC = (
      "exact: velocity decays as exp(-8 pi^2 nu t / L^2); error = relative L2 of the velocity at t_end"))
 
 
+def richardson_line(label: str, rich: dict, err) -> str:
+    """One Richardson extrapolation: its order, value, error against the reference and note."""
+    return (f"Richardson {label}: order {dec(rich['order'], 2)}, extrapolated "
+            f"{dec(rich['extrapolated'], 4)} ({pct(err)} from the reference)"
+            + (f"; {rich['note']}" if rich["note"] else "") + ".")
+
+
 def richardson_lines(block: dict) -> list[str]:
     """The Richardson extrapolation of a ladder block (C_D, and St where the wake sheds)."""
-    lines = []
-    for label, rich, err in (("C_D", block["richardson_cd"], block["err_extrapolated_cd"]),
-                             ("St", block["richardson_st"], block["err_extrapolated_st"])):
-        if rich:
-            lines.append(f"Richardson {label}: order {dec(rich['order'], 2)}, extrapolated "
-                         f"{dec(rich['extrapolated'], 4)} ({pct(err)} from the reference)"
-                         + (f"; {rich['note']}" if rich["note"] else "") + ".")
-    return lines
+    return [richardson_line(label, rich, err)
+            for label, rich, err in (("C_D", block["richardson_cd"], block["err_extrapolated_cd"]),
+                                     ("St", block["richardson_st"], block["err_extrapolated_st"])) if rich]
 
 
 def unfinished_lines(rows: list[dict]) -> list[str]:

@@ -9,8 +9,8 @@ from . import references as ref
 from .validation_eval_accurate import ABLATION_TIE, CL_AMPLITUDE_RE, TARGETS, cl_amplitude_reference
 from .validation_format import (DASH, abs_pct, count, dec, fraction, num, pass_mark, pct, table_head,
                                 table_row, wall)
-from .validation_markdown import (analytic_cells, analytic_head, ladder_finest_lines, richardson_lines,
-                                  unfinished_lines)
+from .validation_markdown import (analytic_cells, analytic_head, ladder_finest_lines, richardson_line,
+                                  richardson_lines, unfinished_lines)
 
 _YES = {None: DASH, True: "yes", False: "no"}
 
@@ -49,9 +49,7 @@ def _render_ladder(acc: dict) -> list[str]:
         for key, label in (("cd_pressure", "C_D pressure"), ("cd_viscous", "C_D viscous")):
             rich = block.get(f"richardson_{key}")
             if rich:
-                L.append(f"Richardson {label}: order {dec(rich['order'], 2)}, extrapolated "
-                         f"{dec(rich['extrapolated'], 4)} ({pct(rich['error'])} from the reference)"
-                         + (f"; {rich['note']}" if rich["note"] else "") + ".")
+                L.append(richardson_line(label, rich, rich["error"]))
         shares = [f"{100 * r['viscous_share']:.1f} % at D/dp {r['d_over_dp']:g}" for r in block["levels"]
                   if r.get("viscous_share") is not None]
         if shares:

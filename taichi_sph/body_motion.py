@@ -33,9 +33,7 @@ class BodyMotion:
     def kinematics(self, time: float, ramp: float) -> np.ndarray:
         """One row per body: cx, cy, cos(theta), sin(theta), ux, uy, omega, ax, ay at ``time``."""
         omega = ramp * self.omega0
-        phase = 2.0 * math.pi * self.frequency * time
-        vy = ramp * self.amplitude * 2.0 * math.pi * self.frequency * np.cos(phase)
-        ay = -ramp * self.amplitude * (2.0 * math.pi * self.frequency) ** 2 * np.sin(phase)
+        vy, ay = heave(self.amplitude, self.frequency, time, ramp)
         zero = np.zeros(len(self.bodies))
         return np.stack([self.center[:, 0], self.center[:, 1], np.cos(self.theta), np.sin(self.theta),
                          zero, vy, omega, zero, ay], axis=1)
@@ -57,9 +55,16 @@ class BodyMotion:
         return np.array([b.angle for b in self.bodies]) + np.degrees(self.theta)
 
 
-def heave_acceleration(body, times: np.ndarray, ramps: np.ndarray) -> np.ndarray:
-    """The body's transverse acceleration a_n = -r_n A (2 pi f)^2 sin(2 pi f t_n) at the recorded
-    times with their ramp factors (the same law as :meth:`BodyMotion.kinematics`)."""
-    w = 2.0 * math.pi * body.heave_frequency
-    return -np.asarray(ramps) * body.heave_amplitude * w * w * np.sin(w * np.asarray(times))
+def heave(amplitude, frequency, time, ramp):
+    """Heave velocity and acceleration, v = r A 2 pi f cos(2 pi f t) and a = -r A (2 pi f)^2
+    sin(2 pi f t), for NumPy arrays or scalars (per body, or per recorded time)."""
+    w = 2.0 * math.pi * np.asarray(frequency)
+    phase = w * np.asarray(time)
+    scale = np.asarray(ramp) * np.asarray(amplitude) * w
+    return scale * np.cos(phase), -scale * w * np.sin(phase)
 
+
+def heave_acceleration(body, times: np.ndarray, ramps: np.ndarray) -> np.ndarray:
+    """The body's transverse acceleration at the recorded times with their ramp factors (the law
+    :meth:`BodyMotion.kinematics` moves it with)."""
+    return heave(body.heave_amplitude, body.heave_frequency, times, ramps)[1]
