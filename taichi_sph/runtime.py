@@ -54,7 +54,8 @@ def current_device() -> Device:
 def device_summary() -> dict:
     """The device as summary.json and the bench report give it."""
     d = current_device()
-    return {"arch": _current["arch"], "name": d.name, "type": d.kind, "float64": d.float64}
+    return {"arch": _current["arch"], "name": d.name, "type": d.kind, "float64": d.float64,
+            "taichi": ".".join(str(n) for n in ti.__version__)}
 
 
 def taichi_status() -> dict:

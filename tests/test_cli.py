@@ -35,6 +35,7 @@ def test_bad_input_exits_2_in_one_line(args):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+    assert proc.stdout.strip() == ""   # not even Taichi's banner
 
 
 def test_keys_lists_every_key(capsys):
