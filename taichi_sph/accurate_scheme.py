@@ -46,8 +46,7 @@ fixed order when recorded.
 """
 import taichi as ti
 
-from .accurate_terms import (density_diffusion_ij, morris_viscosity_ij, shifting_gradient_ij,
-                             velocity_gradient_ij)
+from .accurate_terms import density_diffusion_ij, morris_viscosity_ij, shifting_gradient_ij
 from .equation_of_state import tait_density, tait_sound_speed
 from .scheme_base import SchemeBase
 from .smoothing import wendland_c2, wendland_c2_dwdr_over_r, wendland_c2_np
@@ -80,9 +79,6 @@ class AccurateScheme(SchemeBase):
             self.ghost_v = ti.Vector.field(2, ti.f32, shape=cap)   # Adami ghost velocity of dummies
         if self.has_shifting:
             self.grad_c = ti.Vector.field(2, ti.f32, shape=cap)    # concentration gradient of shifting
-        self.shift_correction = self.has_shifting and a.shift_correction
-        if self.shift_correction:
-            self.grad_v = ti.Matrix.field(2, 2, ti.f32, shape=cap)  # velocity gradient (d v_a / d x_b)
 
     def outlet_condition(self, scene) -> str:
         return scene.accurate.outlet
@@ -190,13 +186,10 @@ class AccurateScheme(SchemeBase):
             zero = ti.math.vec2(0.0, 0.0)
             if p.kind[i] == FLUID:
                 acc = ti.Struct(v_i=p.v[i], rho_i=p.rho[i], p_i=self.state.p_over_rho2[i],
-                                c_i=self.state.sound[i], dvdt=zero, f_body=self._no_body_force(),
-                                grad_v=ti.math.mat2(0.0))
+                                c_i=self.state.sound[i], dvdt=zero, f_body=self._no_body_force())
                 self.grid.for_each_neighbour(i, p.x, self._momentum_pair, acc)
                 self._add_body_force(acc)
                 self.state.acc[i] = acc.dvdt
-                if ti.static(self.shift_correction):
-                    self.grad_v[i] = acc.grad_v
                 if ti.static(self.has_body):
                     self._set_body_force(i, acc.f_body)
             else:
@@ -228,8 +221,6 @@ class AccurateScheme(SchemeBase):
             acc.dvdt += -self.mass * pressure_ij(acc.p_i, self.state.p_over_rho2[j]) * grad_w
             acc.dvdt += self._viscous(self.mass, acc.v_i - p.v[j], r_ij, r2, r_len, grad_w, acc.rho_i,
                                       p.rho[j], acc.c_i, self.state.sound[j])
-            if ti.static(self.uses("shift_velocity_correction", self.shift_correction)):
-                acc.grad_v += velocity_gradient_ij(self.mass / p.rho[j], acc.v_i - p.v[j], grad_w)
         elif ti.static(self.has_boundary):
             if is_boundary(kind_j):
                 if ti.static(self.dummy):
@@ -240,9 +231,6 @@ class AccurateScheme(SchemeBase):
                         if kind_j == BODY or ti.static(self.wall_no_slip):
                             f_v = self._viscous(self.mass, acc.v_i - self.ghost_v[j], r_ij, r2, r_len, grad_w,
                                                 acc.rho_i, p.rho[j], acc.c_i, self.state.sound[j])
-                            if ti.static(self.shift_correction):   # the no-slip ghost's velocity
-                                acc.grad_v += velocity_gradient_ij(self.mass / p.rho[j],
-                                                                   acc.v_i - self.ghost_v[j], grad_w)
                     self._add_wall_force(j, kind_j, f_p, f_v, acc)
                 else:   # Monaghan-Kajtar walls, as in the paper's scheme
                     self._monaghan_kajtar_pair(j, kind_j, acc.v_i, r_ij, r2, q, acc.rho_i, acc.c_i, acc)
@@ -292,8 +280,6 @@ class AccurateScheme(SchemeBase):
                     if size > self.shift_cap:
                         shift *= self.shift_cap / size
                     dx += shift
-                    if ti.static(self.shift_correction):   # the velocity at the shifted place
-                        v += self.grad_v[i] @ shift
                 p.x[i] = self.grid.wrap(p.x[i] + dx)
                 p.v[i] = v
                 if ti.static(self.has_inflow):

@@ -51,15 +51,3 @@ def shifting_gradient_ij(volume_j: ti.f32, w_ratio: ti.f32, grad_w_ij: ti.math.v
     """
     f = w_ratio * w_ratio
     return (volume_j * (1.0 + 0.2 * f * f)) * grad_w_ij
-
-
-@ti.func
-def velocity_gradient_ij(volume_j: ti.f32, v_ij: ti.math.vec2, grad_w_ij: ti.math.vec2) -> ti.math.mat2:
-    """Velocity gradient, (grad v)_i = sum_j V_j (v_j - v_i) (x) grad_i W_ij, entry (a, b) =
-    d v_a / d x_b: zero for a uniform velocity at any particle order.
-
-    Source: the SPH gradient of Lind, Xu, Stansby & Rogers (2012) J. Comput. Phys. 231:1499,
-    used in their eq. (28) to move a shifted particle's velocity to its new place,
-    v_i' = v_i + (grad v)_i . dr_i. Against a no-slip dummy particle v_j is its ghost velocity.
-    """
-    return -volume_j * v_ij.outer_product(grad_w_ij)

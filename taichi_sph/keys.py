@@ -179,9 +179,6 @@ KEYS: tuple[Key, ...] = (
        bounds=(0.0, 1.0, True), schemes=ACCURATE),
     _k("accurate.shifting", 2.0, "particle shifting coefficient A of Lind et al. (2012); 0 = off",
        bounds=(0.0, 20.0, True), schemes=ACCURATE),
-    _k("accurate.shift_correction", False, "correct a shifted particle's velocity to its new place, "
-       "v += (dr . grad) v (Lind et al. 2012, eq. 28); false: the shift carries the velocity along",
-       schemes=ACCURATE),
     _k("accurate.outlet", "non_reflecting", "non_reflecting (characteristic, Lastiwka et al. 2009) or "
        "pressure (P = 0)", choices=("non_reflecting", "pressure"), schemes=ACCURATE),
     # ---- [start] ----
