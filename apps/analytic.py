@@ -2,6 +2,8 @@
 
 - Plane Poiseuille flow started from rest (Morris, Fox & Zhu 1997, J. Comput. Phys. 136:214, eq. 22).
 - Taylor-Green vortex (Taylor & Green 1937), via :func:`taichi_sph.geometry.taylor_green`.
+- A cylinder spun up impulsively in fluid at rest: the azimuthal velocity, from the axisymmetric
+  Navier-Stokes equation solved on a fine radial grid.
 - Steady recirculation length behind a cylinder, from the centreline velocity.
 - Richardson extrapolation of a three-level resolution ladder.
 """
@@ -64,6 +66,33 @@ def taylor_green_error(state: dict, scene) -> dict:
     return {"l2_error": float(np.sqrt(np.sum((v - exact) ** 2) / np.sum(exact**2))),
             "amplitude": amp / u0, "amplitude_exact": exact_amp / u0, "nu_effective": nu_eff,
             "nu": nu, "time_s": t}
+
+
+def spin_up_profile(r: np.ndarray, radius: float, surface_speed: float, nu: float, t: float,
+                    outer: float | None = None, cells: int = 800) -> np.ndarray:
+    """Azimuthal velocity v(r, t) around a cylinder of ``radius`` whose surface starts moving at
+    ``surface_speed`` at t = 0 in fluid at rest. The flow stays axisymmetric and parallel, so the
+    Navier-Stokes equations reduce to
+
+        dv/dt = nu (d2v/dr2 + (1/r) dv/dr - v / r^2),    v(radius) = surface_speed, v(t=0) = 0
+
+    (Batchelor 1967, An Introduction to Fluid Dynamics, section 4.3; the pressure only balances
+    v^2 / r). Solved with second-order central differences and explicit steps of 0.2 dr^2 / nu out
+    to ``outer`` (default radius + 8 sqrt(nu t), where v is below 1e-6 of the surface speed);
+    linear interpolation onto ``r``."""
+    outer = outer if outer is not None else radius + 8.0 * math.sqrt(nu * t) + 1e-12
+    grid = np.linspace(radius, outer, cells + 1)
+    dr = grid[1] - grid[0]
+    steps = max(1, int(math.ceil(t / (0.2 * dr * dr / nu))))
+    dt = t / steps
+    v = np.zeros_like(grid)
+    v[0] = surface_speed
+    inner = grid[1:-1]
+    for _ in range(steps):
+        lap = ((v[2:] - 2.0 * v[1:-1] + v[:-2]) / dr**2 + (v[2:] - v[:-2]) / (2.0 * dr * inner)
+               - v[1:-1] / inner**2)
+        v[1:-1] += dt * nu * lap
+    return np.interp(r, grid, v, right=0.0)
 
 
 def wake_length(state: dict, scene) -> float | None:

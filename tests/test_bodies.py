@@ -156,6 +156,31 @@ def test_fluid_turning_with_a_spinning_body_feels_no_viscous_torque():
     assert abs(torque) < 0.35 * scale, torque / scale
 
 
+def test_a_cylinder_spun_up_in_fluid_at_rest_drags_it_as_the_exact_solution():
+    """No slip on a spinning wall: a cylinder spun impulsively at omega R = U in fluid at rest.
+    The fluid's mean azimuthal velocity in rings 0.5-3 dp from the surface follows the exact
+    axisymmetric solution (taichi_sph_apps.analytic.spin_up_profile) after 0.5 s (diffusion length
+    sqrt(nu t) = 2.8 dp). Measured at D/dp 8: 0.04-0.055 omega R behind it in every ring (about 10 %
+    of the local speed 2-3 dp out: the no-slip ghosts pass on a little less of the wall's motion
+    than the exact wall); a ghost that lagged the surface or a slipping wall would sit further
+    behind than the 0.1 omega R allowed here."""
+    from taichi_sph_apps.analytic import spin_up_profile
+    sim = _sim({**BOX, "body.spin": "0.5", "start.ramp_steps": "0"})
+    sim.run_steps(int(round(0.5 / sim.dt)))
+    snap = sim.snapshot()
+    x = snap["x"].astype(np.float64) - 0.5
+    r = np.hypot(x[:, 0], x[:, 1])
+    fluid = snap["kind"] == FLUID
+    v_theta = (x[:, 0] * snap["v"][:, 1] - x[:, 1] * snap["v"][:, 0]) / r
+    radius, dp, nu = 0.1, sim.scene.dp, sim.scene.viscosity
+    surface_speed = 2 * sim.scene.u_ref * 0.5 / 0.2 * radius
+    for lo in np.arange(0.5, 3.0, 0.5):
+        ring = fluid & (r >= radius + lo * dp) & (r < radius + (lo + 0.5) * dp)
+        exact = np.average(spin_up_profile(r[ring], radius, surface_speed, nu, sim.time), weights=r[ring])
+        sph = np.average(v_theta[ring], weights=r[ring])
+        assert abs(sph - exact) < 0.1 * surface_speed, (lo, sph / surface_speed, exact / surface_speed)
+
+
 def test_the_bodies_follow_their_prescribed_motion():
     """Body particles turn with the spin (theta = sum of omega dt) and move with the heave, and
     carry the velocity of that motion."""
