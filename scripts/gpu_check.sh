@@ -3,11 +3,10 @@
 #   1. the cross-backend equivalence tests with CUDA against the CPU (tests/test_backends.py);
 #   2. taichi-sph bench --arch cuda at 1e5, 1e6 and 4e6 particles (paper scheme), and the accurate scheme at 1e6;
 #   3. the paper's case (bench's default case) on CUDA;
-#   4. the accurate scheme's D/dp 25 rung at Re 40 in the free-slip channel (the one rung of the
-#      ladder not yet run: Re 20 and 100 ran on the CPU), with exactly the overrides of its case
-#      accurate_ladder_re40_D25, checkpointed every 60 s, for whatever time is left (resume it with:
-#      taichi-sph run --resume DIR --arch cuda; put it into the report with
-#      python -m taichi_sph_apps.validation_report assets/validation --add-run DIR).
+#   4. the accurate scheme's unbounded cylinder at D/dp 12.5 (walls 40 D apart, Re 20, 40, 100;
+#      issue 13 item 4, too large for the 2-core CPU sandbox), checkpointed every 60 s, for
+#      whatever time is left (resume with: taichi-sph run --resume DIR --arch cuda). All three
+#      D/dp 25 ladder rungs have run on the CPU.
 # Results go to ${OUT:-gpu_results}/ (JSON, logs, the run folder); commit them with the card named
 # (nvidia-smi -L is saved there). Run from the repository root:  bash scripts/gpu_check.sh
 # The GPU machine may have no network: taichi must already be importable there (a carried
@@ -35,19 +34,26 @@ timeout $(( $(left) / 3 )) $py -m taichi_sph_apps.cli bench --arch cuda --partic
 timeout $(( $(left) / 3 )) $py -m taichi_sph_apps.cli bench --arch cuda --scheme accurate --particles 1000000 \
     --json "$out/cuda_accurate_1M.json" > "$out/bench_accurate.log" 2>&1; echo "exit $?" >> "$out/bench_accurate.log"
 tail -n 6 "$out/bench_accurate.log"
-echo "== 4. the accurate scheme's D/dp 25 rung at Re 40 (free-slip channel), checkpointed"
-run="$out/accurate_ladder_re40_D25"
-remaining=$(( $(left) - 20 ))
-if [ "$remaining" -gt 30 ]; then
+echo "== 4. the unbounded cylinder at D/dp 12.5 (issue 13 item 4: walls 40 D apart, Re 20, 40, 100), checkpointed"
+# the settings of the cases accurate_unbounded_reRE at twice their resolution (dp 0.02 m), the
+# start-up's steps doubled so that it lasts as long in time; resume a stopped one with
+#   taichi-sph run --resume DIR --arch cuda
+for re in 20 40 100; do
+    run="$out/accurate_unbounded_re${re}_D12.5"
+    t_end=30.0; window=10.0
+    if [ "$re" = 100 ]; then t_end=38.0; window=12.0; fi
+    remaining=$(( $(left) - 20 ))
+    [ "$remaining" -gt 30 ] || break
     if [ -f "$run/checkpoint.npz" ]; then
         timeout -s TERM "$remaining" $py -m taichi_sph_apps.cli run --resume "$run" --arch cuda --checkpoint-every 60s \
-            > "$out/rung.log" 2>&1
+            > "$out/unbounded_re$re.log" 2>&1
     else
-        timeout -s TERM "$remaining" $py -m taichi_sph_apps.cli run --arch cuda --set scheme=accurate --set re=40 \
-            --set dp=0.01 --set domain.side_walls=free_slip --set start.damping_steps=4000 --set start.ramp_steps=16000 \
-            --set t_end=22.0 --set output.average_window=10.0 --out "$run" --checkpoint-every 60s > "$out/rung.log" 2>&1
+        timeout -s TERM "$remaining" $py -m taichi_sph_apps.cli run assets/scenes/unbounded_cylinder.toml --arch cuda \
+            --set scheme=accurate --set re=$re --set dp=0.02 --set start.damping_steps=2000 \
+            --set start.ramp_steps=18666 --set t_end=$t_end --set output.average_window=$window \
+            --out "$run" --checkpoint-every 60s > "$out/unbounded_re$re.log" 2>&1
     fi
-    echo "exit $? (124/130: stopped by the budget with a checkpoint; resume with --resume $run)" >> "$out/rung.log"
-    tail -n 4 "$out/rung.log"
-fi
+    echo "exit $? (124/130: stopped by the budget with a checkpoint; resume with --resume $run)" >> "$out/unbounded_re$re.log"
+    tail -n 4 "$out/unbounded_re$re.log"
+done
 echo "gpu_check: done in $(( $(date +%s) - start )) s; results in $out/"
