@@ -76,10 +76,10 @@ def spin_up_profile(r: np.ndarray, radius: float, surface_speed: float, nu: floa
 
         dv/dt = nu (d2v/dr2 + (1/r) dv/dr - v / r^2),    v(radius) = surface_speed, v(t=0) = 0
 
-    (Batchelor 1967, An Introduction to Fluid Dynamics, section 4.3; the pressure only balances
-    v^2 / r). Solved with second-order central differences and explicit steps of 0.2 dr^2 / nu out
-    to ``outer`` (default radius + 8 sqrt(nu t), where v is below 1e-6 of the surface speed);
-    linear interpolation onto ``r``."""
+    (Batchelor 1967, An Introduction to Fluid Dynamics, flow with circular streamlines; the
+    pressure only balances v^2 / r). Solved with second-order central differences and explicit
+    steps of 0.2 dr^2 / nu out to ``outer`` (default radius + 8 sqrt(nu t), where v is below 1e-6
+    of the surface speed); linear interpolation onto ``r``."""
     outer = outer if outer is not None else radius + 8.0 * math.sqrt(nu * t) + 1e-12
     grid = np.linspace(radius, outer, cells + 1)
     dr = grid[1] - grid[0]
