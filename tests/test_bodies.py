@@ -157,7 +157,8 @@ def test_fluid_turning_with_a_spinning_body_feels_no_viscous_torque():
 
 
 def test_a_cylinder_spun_up_in_fluid_at_rest_drags_it_as_the_exact_solution():
-    """No slip on a spinning wall: a cylinder spun impulsively at omega R = U in fluid at rest.
+    """No slip on a spinning wall: a cylinder spun impulsively at omega R = U / 2 (spin ratio 0.5)
+    in fluid at rest.
     The fluid's mean azimuthal velocity in rings 0.5-3 dp from the surface follows the exact
     axisymmetric solution (taichi_sph_apps.analytic.spin_up_profile) after 0.5 s (diffusion length
     sqrt(nu t) = 2.8 dp). Measured at D/dp 8: 0.04-0.055 omega R behind it in every ring (about 10 %
@@ -174,9 +175,10 @@ def test_a_cylinder_spun_up_in_fluid_at_rest_drags_it_as_the_exact_solution():
     v_theta = (x[:, 0] * snap["v"][:, 1] - x[:, 1] * snap["v"][:, 0]) / r
     radius, dp, nu = 0.1, sim.scene.dp, sim.scene.viscosity
     surface_speed = 2 * sim.scene.u_ref * 0.5 / 0.2 * radius
+    exact_v = spin_up_profile(r, radius, surface_speed, nu, sim.time)   # one solve for every ring
     for lo in np.arange(0.5, 3.0, 0.5):
         ring = fluid & (r >= radius + lo * dp) & (r < radius + (lo + 0.5) * dp)
-        exact = np.average(spin_up_profile(r[ring], radius, surface_speed, nu, sim.time), weights=r[ring])
+        exact = np.average(exact_v[ring], weights=r[ring])
         sph = np.average(v_theta[ring], weights=r[ring])
         assert abs(sph - exact) < 0.1 * surface_speed, (lo, sph / surface_speed, exact / surface_speed)
 
