@@ -127,25 +127,49 @@ def wake_length(state: dict, scene) -> float | None:
     return None
 
 
-def richardson(values: list[float], ratio: float = 2.0) -> dict:
-    """Observed order p and extrapolated value from three levels coarse -> fine with a constant
-    refinement ratio: p = ln((f1 - f2)/(f2 - f3)) / ln r, f_inf = f3 + (f3 - f2)/(r^p - 1).
+def _order_from_ratio(q: float, r12: float, r23: float) -> float:
+    """The order p at which f = f_inf + C h^p gives (f1 - f2)/(f2 - f3) = q on spacings h1 > h2 > h3
+    with h1/h2 = r12 and h2/h3 = r23: q = r23^p (r12^p - 1)/(r23^p - 1) (Celik et al. 2008, J. Fluids
+    Eng. 130:078001, eqs. 3-4, for unequal ratios). That ratio grows monotonically with p, so the
+    root is found by bisection over -20 < p < 20."""
+    def log_ratio(p: float) -> float:
+        if abs(p) < 1e-12:   # the limit p -> 0: ln r12 / ln r23
+            return math.log(math.log(r12) / math.log(r23))
+        return p * math.log(r23) + math.log((r12**p - 1.0) / (r23**p - 1.0))
+    lo, hi, target = -20.0, 20.0, math.log(q)
+    if not log_ratio(lo) < target < log_ratio(hi):
+        return lo if target <= log_ratio(lo) else hi
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if log_ratio(mid) < target else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def richardson(values: list[float], ratio: float | tuple[float, float] = 2.0) -> dict:
+    """Observed order p and extrapolated value from three levels coarse -> fine (Richardson 1911;
+    Roache 1998). ``ratio``: the refinement ratio h_k / h_k+1, or the pair (h1/h2, h2/h3) of a
+    ladder whose ratios differ. With a constant ratio r, p = ln((f1 - f2)/(f2 - f3)) / ln r; with
+    two ratios p solves :func:`_order_from_ratio`. Then f_inf = f3 + (f3 - f2)/(r23^p - 1).
     When the differences change sign the ladder is not in its asymptotic range: order None."""
     if len(values) != 3 or any(v is None for v in values):
         return {"order": None, "extrapolated": None, "note": "needs three finished levels"}
+    r12, r23 = (ratio, ratio) if isinstance(ratio, (int, float)) else ratio
     f1, f2, f3 = values
     d12, d23 = f1 - f2, f2 - f3
     if d23 == 0.0 or d12 / d23 <= 0.0:
         return {"order": None, "extrapolated": None,
                 "note": "differences change sign: not in the asymptotic range"}
-    p = math.log(d12 / d23) / math.log(ratio)
+    if abs(r12 - r23) <= 1e-9 * r23:
+        p = math.log(d12 / d23) / math.log(r23)
+    else:
+        p = _order_from_ratio(d12 / d23, r12, r23)
     if p <= 0.0:
         return {"order": p, "extrapolated": None, "note": "diverging ladder (differences grow)"}
     if not 0.5 <= p <= 5.0:
         return {"order": p, "extrapolated": None,
                 "note": f"observed order {p:.2f} outside 0.5-5: not in the asymptotic range, "
                         "no extrapolation"}
-    return {"order": p, "extrapolated": f3 + (f3 - f2) / (ratio**p - 1.0), "note": None}
+    return {"order": p, "extrapolated": f3 + (f3 - f2) / (r23**p - 1.0), "note": None}
 
 
 def observed_order(spacings: list[float], errors: list[float]) -> float | None:

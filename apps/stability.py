@@ -20,7 +20,7 @@ from taichi_sph.devices import ARCHES
 from taichi_sph.scene import load_scene
 
 from .outputs import write_atomic, write_json
-from .validation_cases import SCENES, Case, _with_start, run_cases
+from .validation_cases import SCENES, Case, with_start, run_cases
 from .machine import machine_description
 from .validation_report import _load_forces, git_revision
 
@@ -58,7 +58,7 @@ def build_stability_cases(quick: bool = False) -> list[Case]:
     for name, what, ov in variants:
         merged = {**base, **ov}
         if "start.ramp_steps" not in ov:   # the same physical start whatever dt the case has
-            merged = _with_start(None, merged, 1.5, 8.0)
+            merged = with_start(None, merged, 1.5, 8.0)
         cases.append(Case(f"cyl_{name}", "stability", None, merged, {"what": what, "scene": "cylinder"}))
     cases += _accurate_variants(base, quick)
     tg = str(SCENES / "taylor_green.toml")
@@ -101,7 +101,7 @@ def _accurate_variants(base: dict, quick: bool) -> list[Case]:
     for name, what, ov in variants:
         merged = {**acc, **ov}
         if "start.ramp_steps" not in ov:
-            merged = _with_start(None, merged, 1.5, 8.0)
+            merged = with_start(None, merged, 1.5, 8.0)
         cases.append(Case(f"acc_{name}", "stability", None, merged, {"what": what, "scene": "cylinder"}))
     return cases
 

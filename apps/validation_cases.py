@@ -53,7 +53,7 @@ class Case:
         return estimate_cost(self.resolved())
 
 
-def _with_start(scene: str | None, overrides: dict, damping_s: float, ramp_s: float) -> dict:
+def with_start(scene: str | None, overrides: dict, damping_s: float, ramp_s: float) -> dict:
     """Overrides with the damping and ramp given in seconds (the same physical start at every
     resolution of a ladder; the paper's own schedule is in steps: 2500 + 15000 at dp = 0.02)."""
     dt = load_scene(scene, {k: str(v) for k, v in overrides.items()}).time_step
@@ -89,7 +89,7 @@ def build_cases(quick: bool = False) -> list[Case]:
     # 1. the paper's table: its channel, resolution and start-up, Re 20..100
     for re in PAPER_RES:
         if quick:
-            ov = _with_start(None, {"re": re, "dp": 0.05}, DAMPING_S, QUICK_RAMP_S)
+            ov = with_start(None, {"re": re, "dp": 0.05}, DAMPING_S, QUICK_RAMP_S)
             ov.update(_cylinder_timing(re, quick))
         else:
             ov = {"re": re}
@@ -100,7 +100,7 @@ def build_cases(quick: bool = False) -> list[Case]:
     ladder_dp = (0.0625, 0.05, 0.04) if quick else (0.04, 0.02, 0.01)
     for re in LADDER_RES:
         for dp in ladder_dp:
-            ov = _with_start(None, {"re": re, "dp": dp, "domain.side_walls": "free_slip"}, DAMPING_S,
+            ov = with_start(None, {"re": re, "dp": dp, "domain.side_walls": "free_slip"}, DAMPING_S,
                              QUICK_RAMP_S if quick else RAMP_S)
             ov.update(_cylinder_timing(re, quick))
             # Re 20 at D/dp = 25: the boundary-viscous cap halves dt (about 50 min on 2 idle cores)
@@ -111,7 +111,7 @@ def build_cases(quick: bool = False) -> list[Case]:
     for re in ((20, 100) if quick else LADDER_RES):
         dp = 0.0625 if quick else 0.04
         # the 8 m column needs a slower ramp than the 5 m channel (Scene.start_up_warnings)
-        ov = _with_start(wide, {"re": re, "dp": dp}, DAMPING_S, WIDE_RAMP_S)
+        ov = with_start(wide, {"re": re, "dp": dp}, DAMPING_S, WIDE_RAMP_S)
         timing = _cylinder_timing(re, quick)
         timing["t_end"] += WIDE_RAMP_S - (QUICK_RAMP_S if quick else RAMP_S)
         ov.update(timing)
@@ -145,14 +145,25 @@ SCHAFER_TUREK = "schafer_turek_2d1.toml"
 LONG_CASE = 6e9   # particle-steps (counted double for the accurate scheme's two loops): over an hour here
 
 
+# The accurate ladder: D/dp 6.25, 12.5, 17.7 and 25. Richardson uses the finest three (ratios 1.416 and
+# 1.412; 17.7 is the spacing nearest 12.5 sqrt 2 that divides the channel, 2.5 m / 177). The 6.25 rung
+# stays as the coarse end of the error-against-run-time comparison.
+ACCURATE_LADDER_DP = (0.04, 0.02, 2.5 / 177, 0.01)
+# Its step is 0.25 h/c0 (sph.courant 0.5 of the scheme's 0.5 h/c0): the step at which its D/dp 25 rungs
+# ran (2026-12-16/17, 2-2.3 h each here) and so every rung of one Richardson set. At 0.5 h/c0 the mean
+# C_D moves by 0.08 % +- 0.33 % and St by 0.37 % +- 0.14 % at D/dp 12.5, Re 100 (assets/bench/cfl_long).
+ACCURATE_LADDER_COURANT = 0.5
+
+
 def accurate_cases(quick: bool = False) -> list[Case]:
     acc = {"scheme": "accurate"}
     cases: list[Case] = []
-    ladder_dp = (0.0625, 0.05) if quick else (0.04, 0.02, 0.01)
+    ladder_dp = (0.0625, 0.05) if quick else ACCURATE_LADDER_DP
+    step = {} if quick else {"sph.courant": ACCURATE_LADDER_COURANT}
     for re in ((20, 100) if quick else LADDER_RES):
         for dp in ladder_dp:
-            ov = _with_start(None, {**acc, "re": re, "dp": dp, "domain.side_walls": "free_slip"}, DAMPING_S,
-                             QUICK_RAMP_S if quick else RAMP_S)
+            ov = with_start(None, {**acc, **step, "re": re, "dp": dp, "domain.side_walls": "free_slip"},
+                             DAMPING_S, QUICK_RAMP_S if quick else RAMP_S)
             ov.update(_cylinder_timing(re, quick))
             meta = {"re": re, "dp": dp, "d_over_dp": 0.25 / dp, "scheme": "accurate"}
             case = Case(f"accurate_ladder_re{re}_D{0.25 / dp:g}", "accurate_ladder", None, ov, meta)
@@ -165,7 +176,7 @@ def accurate_cases(quick: bool = False) -> list[Case]:
     wide = str(SCENES / "unbounded_cylinder.toml")
     dp = 0.0625 if quick else 0.04
     for re in ((20,) if quick else LADDER_RES):
-        ov = _with_start(wide, {**acc, "re": re, "dp": dp}, DAMPING_S, WIDE_RAMP_S)
+        ov = with_start(wide, {**acc, "re": re, "dp": dp}, DAMPING_S, WIDE_RAMP_S)
         timing = _cylinder_timing(re, quick)
         timing["t_end"] += WIDE_RAMP_S - (QUICK_RAMP_S if quick else RAMP_S)
         ov.update(timing)
@@ -179,7 +190,7 @@ def accurate_cases(quick: bool = False) -> list[Case]:
                 cases.append(Case(name, "accurate_confinement", wide, ovw, meta))
     if not quick:   # ablation: each ingredient off in turn, Re 100 in the free-slip channel at D/dp = 6.25
         for name, change in ABLATION:
-            ov = _with_start(None, {**acc, "re": ABLATION_RE, "dp": 0.04, "domain.side_walls": "free_slip",
+            ov = with_start(None, {**acc, "re": ABLATION_RE, "dp": 0.04, "domain.side_walls": "free_slip",
                                     **change}, DAMPING_S, RAMP_S)
             ov.update(_cylinder_timing(ABLATION_RE, quick))
             cases.append(Case(f"ablation_no_{name}", "ablation", None, ov,
@@ -196,7 +207,7 @@ def accurate_cases(quick: bool = False) -> list[Case]:
                         ("paper", () if quick else (0.01,))):
         for dp in dps:
             ov = {"scheme": scheme, "dp": dp}
-            ov = _with_start(st, ov, 0.5, 4.0)
+            ov = with_start(st, ov, 0.5, 4.0)
             cases.append(Case(f"schafer_turek_{scheme}_D{0.1 / dp:g}", "schafer_turek", st, ov,
                               {"scheme": scheme, "dp": dp, "d_over_dp": 0.1 / dp}))
     return cases

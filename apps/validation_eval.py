@@ -127,10 +127,25 @@ def channel_row(case, io: CaseOutputs) -> dict:
     return row
 
 
-def _richardson(values, ratio: float | None) -> dict:
-    if ratio is None:
-        return {"order": None, "extrapolated": None, "note": "the levels' refinement ratio is not constant"}
-    return richardson(values, ratio)
+def richardson_levels(levels: list[dict]) -> list[dict]:
+    """The levels a ladder's Richardson extrapolation uses: its finest three (a ladder may have a
+    fourth, coarser rung outside the asymptotic range)."""
+    return levels[-3:]
+
+
+def richardson_ratios(levels: list[dict]) -> tuple[float, float] | None:
+    """(dp1/dp2, dp2/dp3) of the Richardson levels, coarse to fine; None with fewer than three."""
+    dps = [r["dp"] for r in richardson_levels(levels)]
+    return (dps[0] / dps[1], dps[1] / dps[2]) if len(dps) == 3 else None
+
+
+def ladder_richardson(levels: list[dict], key: str) -> dict:
+    """Richardson extrapolation of ``key`` over the finest three levels at their own refinement
+    ratios (equal or not)."""
+    ratios = richardson_ratios(levels)
+    if ratios is None:
+        return {"order": None, "extrapolated": None, "note": "needs three finished levels"}
+    return richardson([r.get(key) for r in richardson_levels(levels)], ratios)
 
 
 def ladder(cases, io: CaseOutputs) -> dict:
@@ -148,16 +163,17 @@ def ladder(cases, io: CaseOutputs) -> dict:
 
 def ladder_block(re_: int, levels: list[dict]) -> dict:
     """One Re of a ladder from its level rows (coarse to fine, each with its ``dp``): the
-    Richardson extrapolation of C_D (and of St where the wake sheds) at the levels' refinement
-    ratio, and each level's error against the extrapolated C_D."""
+    Richardson extrapolation of C_D (and of St where the wake sheds) over the finest three levels
+    at their refinement ratios, and each level's error against the extrapolated C_D."""
     reference = ref.CHANNEL_FREESLIP[re_]
-    ratio = refinement_ratio([r["dp"] for r in levels])
-    rich_cd = _richardson([r.get("cd") for r in levels], ratio)
-    rich_st = _richardson([r.get("st") for r in levels], ratio) if re_ >= SHEDDING_RE else None
+    rich_cd = ladder_richardson(levels, "cd")
+    rich_st = ladder_richardson(levels, "st") if re_ >= SHEDDING_RE else None
     for r in levels:
         r["err_cd_vs_extrapolated"] = rel(r.get("cd"), rich_cd["extrapolated"])
     err_st = rel(rich_st["extrapolated"], reference.get("st")) if rich_st else None
-    return {"levels": levels, "reference": reference, "refinement_ratio": ratio,
+    used = richardson_levels(levels)
+    return {"levels": levels, "reference": reference, "refinement_ratios": richardson_ratios(levels),
+            "richardson_d_over_dp": [r["d_over_dp"] for r in used] if len(used) == 3 else None,
             "richardson_cd": rich_cd, "richardson_st": rich_st,
             "err_extrapolated_cd": rel(rich_cd["extrapolated"], reference["cd"]),
             "err_extrapolated_st": err_st}

@@ -20,7 +20,8 @@ ACCURATE_GROUPS = ("accurate_ladder", "accurate_unbounded", "accurate_confinemen
                    "poiseuille_accurate", "taylor_green_accurate", "schafer_turek", "bodies")
 # the issue's targets, as relative tolerances (equal_time_ratio: accurate error / paper error at
 # equal wall time)
-TARGETS = {"finest_vs_richardson": 0.03, "unbounded_cd": 0.03, "unbounded_st": 0.03,
+TARGETS = {"finest_vs_richardson": 0.03, "finest_vs_reference": 0.01, "extrapolated_vs_reference": 0.01,
+           "observed_order": (1.0, 3.0), "unbounded_cd": 0.03, "unbounded_st": 0.03,
            "unbounded_cl_amplitude": 0.10, "unbounded_wake_length": 0.05, "confinement_cd": 0.01,
            "equal_time_ratio": 1.0 / 3.0}
 CL_AMPLITUDE_RE = 100   # the Re of the unbounded C_L amplitude reference (UNBOUNDED_CL_AMPLITUDE_RE100)
@@ -97,7 +98,7 @@ def _finish_accurate_block(block: dict) -> None:
     """Errors of the C_D split and of the C_L amplitude, the viscous share of C_D, the Richardson
     values of the two parts of C_D (one part may converge where the total does not), and the
     finest-rung check."""
-    from .validation_eval import _richardson
+    from .validation_eval import ladder_richardson
     reference = block["reference"]
     for r in block["levels"]:
         for key in ("cd_pressure", "cd_viscous", "cl_amplitude"):
@@ -105,9 +106,33 @@ def _finish_accurate_block(block: dict) -> None:
         known = r.get("cd") and r.get("cd_viscous") is not None
         r["viscous_share"] = r["cd_viscous"] / r["cd"] if known else None
     for key in ("cd_pressure", "cd_viscous"):
-        rich = _richardson([r.get(key) for r in block["levels"]], block.get("refinement_ratio"))
+        rich = ladder_richardson(block["levels"], key)
         block[f"richardson_{key}"] = {**rich, "error": rel(rich["extrapolated"], reference.get(key))}
     block["finest_vs_richardson"] = _finest_vs_richardson(block)
+    block["convergence"] = _convergence(block)
+
+
+def _convergence(block: dict) -> dict:
+    """The issue's convergence targets for C_D (and St where the wake sheds): the finest finished rung
+    and the Richardson value within 1 % of the reference, the observed order between 1 and 3."""
+    lo, hi = TARGETS["observed_order"]
+    finished = [r for r in block["levels"] if r.get("status") == "ok"]
+    finest = finished[-1] if finished else {}
+    out = {}
+    for key, rich in (("cd", block["richardson_cd"]), ("st", block["richardson_st"])):
+        if rich is None or block["reference"].get(key) is None:
+            continue
+        order = rich["order"]
+        out[key] = {
+            "finest": {**_target(finest.get(f"err_{key}"), TARGETS["finest_vs_reference"]),
+                       "d_over_dp": finest.get("d_over_dp")},
+            "extrapolated": _target(rel(rich["extrapolated"], block["reference"][key]),
+                                    TARGETS["extrapolated_vs_reference"],
+                                    None if rich["extrapolated"] is not None else rich["note"]),
+            "order": {"order": order, "range": [lo, hi],
+                      "pass": None if order is None else lo <= order <= hi,
+                      "why": rich["note"] if order is None else None}}
+    return out
 
 
 class RunFolderError(ValueError):
@@ -156,12 +181,13 @@ def add_runs_to_data(data: dict, folders, cases) -> list[str]:
             filled.append(case.name)
             continue
         block = data["accurate"]["ladder"][case.meta["re"]]
-        levels = [channel_row(case, one) if r["case"] == case.name else r
-                  for r in block["levels"]]
+        # the run replaces its level's row, or is a new level (a rung added to the ladder since)
+        levels = [r for r in block["levels"] if r["case"] != case.name] + [channel_row(case, one)]
+        levels.sort(key=lambda r: -r["dp"])
         data["accurate"]["ladder"][case.meta["re"]] = ladder_block(case.meta["re"], levels)
         filled.append(case.name)
     for re_, block in data["accurate"]["ladder"].items():   # all of them, as validate writes them now
-        if "refinement_ratio" not in block:
+        if "refinement_ratios" not in block:
             block = data["accurate"]["ladder"][re_] = ladder_block(re_, block["levels"])
         _finish_accurate_block(block)
     data["accurate"]["equal_time"] = equal_time_comparison(data["ladder"], data["accurate"]["ladder"])

@@ -38,10 +38,12 @@ def load_state(folder: Path) -> dict | None:
 
 
 def load_forces(folder: Path) -> dict | None:
-    """forces.csv of a case folder: time, C_D and C_L columns, or None."""
+    """forces.csv of a case folder (or its gzipped copy, forces.csv.gz, as stored in assets/): time,
+    C_D and C_L columns, or None."""
+    path = next((p for p in (folder / "forces.csv", folder / "forces.csv.gz") if p.exists()), None)
     try:
-        table = np.loadtxt(folder / "forces.csv", delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError):
+        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError, TypeError):
         return None
     return {"time": table[:, 0], "cd": table[:, 3], "cl": table[:, 4]}
 

@@ -45,7 +45,13 @@ def _render_ladder(acc: dict) -> list[str]:
                          pct(r["err_cd_vs_extrapolated"]), dec(r.get("st"), 4), pct(r["err_st"]),
                          dec(r.get("cl_amplitude")), pct(r["err_cl_amplitude"]), dec(r.get("wake_length"), 2),
                          r["status"]]) for r in block["levels"]]
-        L += [""] + richardson_lines(block)
+        L += [""]
+        if block.get("richardson_d_over_dp"):
+            used = ", ".join(f"{d:g}" for d in block["richardson_d_over_dp"])
+            ratios = ", ".join(f"{r:.3f}" for r in block["refinement_ratios"])
+            L.append(f"Richardson extrapolation over D/dp {used} (refinement ratios {ratios}; unequal "
+                     "ratios solved for the order as in Celik et al. 2008, J. Fluids Eng. 130:078001).")
+        L += richardson_lines(block)
         for key, label in (("cd_pressure", "C_D pressure"), ("cd_viscous", "C_D viscous")):
             rich = block.get(f"richardson_{key}")
             if rich:
@@ -66,8 +72,30 @@ def _render_ladder(acc: dict) -> list[str]:
                 L.append(f"Finest rung (D/dp {fv['d_over_dp']:g}) {label} against the Richardson value: "
                          + (f"{pct(t['error'], 2)}, {pass_mark(t)} (target ±{100 * t['tolerance']:.0f} %)."
                             if t["error"] is not None else f"not checked: {t['why']}."))
+        L += _convergence_lines(block.get("convergence", {}))
         L.append("")
     return L
+
+
+def _convergence_lines(convergence: dict) -> list[str]:
+    """One line per quantity: the finest rung and the extrapolated value against the reference, and
+    the observed order, each against the issue's target."""
+    lines = []
+    for key, label in (("cd", "C_D"), ("st", "St")):
+        c = convergence.get(key)
+        if not c:
+            continue
+        f, e, o = c["finest"], c["extrapolated"], c["order"]
+        finest = (f"finest rung (D/dp {f['d_over_dp']:g}) {pct(f['error'], 2)} from the reference, "
+                  f"{pass_mark(f)}" if f["error"] is not None else "finest rung: not finished")
+        extrapolated = (f"extrapolated {pct(e['error'], 2)}, {pass_mark(e)}" if e["error"] is not None
+                        else f"extrapolated: none ({e['why']})")
+        order = (f"observed order {o['order']:.2f}, {'pass' if o['pass'] else 'miss'}"
+                 if o["order"] is not None else "observed order: none")
+        parts = [finest, extrapolated, order]
+        lines.append(f"Convergence targets, {label} (reference ±{100 * f['tolerance']:.0f} %, order "
+                     f"{o['range'][0]:g}-{o['range'][1]:g}): " + "; ".join(parts) + ".")
+    return lines
 
 
 def _render_equal_time(acc: dict, plots: list[str]) -> list[str]:

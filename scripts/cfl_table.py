@@ -53,15 +53,13 @@ BLOCK_S = 12.0   # the averaging window of the short study: the scatter of one s
 def block_row(folder: Path, summary: dict) -> dict | None:
     """Batch means over the averaging window of a run (forces.csv), in 12 s blocks, or None when
     the window holds fewer than two blocks."""
-    import numpy as np
-
     from taichi_sph.diagnostics import block_statistics
     from taichi_sph.scene import scene_from_dict
-    path = next((p for p in (folder / "forces.csv", folder / "forces.csv.gz") if p.exists()), None)
-    if path is None or summary["average_to_s"] - summary["average_from_s"] < 2 * BLOCK_S - 0.01:
+    from taichi_sph_apps.validation_io import load_forces
+    table = load_forces(folder)
+    if table is None or summary["average_to_s"] - summary["average_from_s"] < 2 * BLOCK_S - 0.01:
         return None
     scene = scene_from_dict(summary["scene"])
-    table = np.genfromtxt(path, delimiter=",", names=True)
     sel = table["time"] >= summary["average_from_s"] - 1e-9
     return block_statistics(table["time"][sel], table["cd"][sel], table["cl"][sel], BLOCK_S,
                             scene.l_ref, scene.u_ref)

@@ -21,8 +21,8 @@ for c in $cases; do
     continue
   fi
   # the start-up in seconds turned into steps at this case's own time step (validation_cases)
-  read -r dp damp ramp < <(python -c "from taichi_sph_apps.validation_cases import _with_start
-o = _with_start('$scene', {'dp': 0.1 / $n, 'fluid.sound_speed_factor': $f}, 0.5, 2.0)
+  read -r dp damp ramp < <(python -c "from taichi_sph_apps.validation_cases import with_start
+o = with_start('$scene', {'dp': 0.1 / $n, 'fluid.sound_speed_factor': $f}, 0.5, 2.0)
 print(o['dp'], o['start.damping_steps'], o['start.ramp_steps'])")
   taichi-sph run "$scene" --arch cpu --set dp="$dp" --set fluid.sound_speed_factor="$f" \
     --set start.damping_steps="$damp" --set start.ramp_steps="$ramp" \

@@ -43,8 +43,8 @@ for re in 20 40 100; do
     run="$out/accurate_unbounded_re${re}_D12.5"
     t_end=30.0; window=10.0
     if [ "$re" = 100 ]; then t_end=38.0; window=12.0; fi
-    read -r damp ramp < <($py -c "from taichi_sph_apps.validation_cases import _with_start, DAMPING_S, WIDE_RAMP_S
-o = _with_start('assets/scenes/unbounded_cylinder.toml', {'scheme': 'accurate', 're': $re, 'dp': 0.02}, DAMPING_S, WIDE_RAMP_S)
+    read -r damp ramp < <($py -c "from taichi_sph_apps.validation_cases import with_start, DAMPING_S, WIDE_RAMP_S
+o = with_start('assets/scenes/unbounded_cylinder.toml', {'scheme': 'accurate', 're': $re, 'dp': 0.02}, DAMPING_S, WIDE_RAMP_S)
 print(o['start.damping_steps'], o['start.ramp_steps'])")
     remaining=$(( $(left) - 20 ))
     [ "$remaining" -gt 30 ] || break

@@ -35,6 +35,14 @@ def test_richardson_recovers_a_second_order_ladder():
     assert result["order"] == pytest.approx(2.0, rel=1e-9)
     assert result["extrapolated"] == pytest.approx(3.0, rel=1e-9)
     assert richardson([1.0, 1.2, 1.1])["order"] is None
+    # unequal ratios (D/dp 12.5, 17.7, 25 in a 2.5 m channel): the order and the limit still come back
+    hs = (0.02, 2.5 / 177, 0.01)
+    for p in (1.0, 1.5, 2.7):
+        uneven = richardson([3.0 + 0.8 * h**p for h in hs], (hs[0] / hs[1], hs[1] / hs[2]))
+        assert uneven["order"] == pytest.approx(p, rel=1e-6)
+        assert uneven["extrapolated"] == pytest.approx(3.0, rel=1e-9)
+    grows = richardson([3.0 + h**-1 for h in hs], (hs[0] / hs[1], hs[1] / hs[2]))
+    assert grows["order"] < 0 and grows["extrapolated"] is None
     assert observed_order([0.4, 0.2, 0.1], [0.16, 0.04, 0.01]) == pytest.approx(2.0)
 
 

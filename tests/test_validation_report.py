@@ -85,7 +85,7 @@ def test_paper_part_has_no_accurate_numbers(report):
 def test_accurate_ladder_errors_and_skipped_rung(report):
     data, text, *_ = report
     block = data["accurate"]["ladder"][100]
-    base, _, finest = block["levels"]
+    base, _, _, finest = block["levels"]
     assert base["err_cd"] == pytest.approx(0.05) and base["err_cl_amplitude"] == pytest.approx(0.20)
     assert base["err_cd_pressure"] == pytest.approx(0.0, abs=1e-12)
     assert finest["status"] == "not run" and "GPU" in finest["reason"]
@@ -205,8 +205,11 @@ def test_a_long_rung_run_on_its_own_is_added_to_the_stored_report(report, tmp_pa
     (folder / "validation.json").write_text(json.dumps({**data, "machine": "test", "revision": "test",
                                                         "quick": False}))
     runs = []
-    for name, err, extra in (("accurate_ladder_re100_D12.5", 0.02, {}),
-                             ("accurate_ladder_re100_D25", 0.01, {"resumed_from_step": 5000})):
+    # C_D = ref (1 + 0.008 + 0.003 (dp / dp_25)^2): second order on the unequal ratios 12.5 : 17.7 : 25
+    second_order = {d: 0.008 + 0.003 * (25.0 / d) ** 2 for d in (12.5, 17.7, 25.0)}
+    for name, err, extra in (("accurate_ladder_re100_D12.5", second_order[12.5], {}),
+                             ("accurate_ladder_re100_D17.7", second_order[17.7], {}),
+                             ("accurate_ladder_re100_D25", second_order[25.0], {"resumed_from_step": 5000})):
         run = tmp_path / name
         run.mkdir()
         (run / "summary.json").write_text(json.dumps(_summary(by_name[name], **_channel(err, 0.0, 0.1, 900.0),
@@ -215,12 +218,20 @@ def test_a_long_rung_run_on_its_own_is_added_to_the_stored_report(report, tmp_pa
     assert main([str(folder), *(a for r in runs for a in ("--add-run", str(r)))]) == 0
     stored = json.loads((folder / "validation.json").read_text())
     block = stored["accurate"]["ladder"]["100"]
-    assert [r["status"] for r in block["levels"]] == ["ok", "ok", "ok"]
-    # C_D 1.05, 1.02, 1.01 of the reference: order log(3) / log(2), extrapolated 1.005
-    assert block["richardson_cd"]["order"] == pytest.approx(math.log(3) / math.log(2), rel=1e-9)
-    assert block["richardson_cd"]["extrapolated"] == pytest.approx(1.005 * CHANNEL_100["cd"], rel=1e-9)
-    assert block["levels"][2]["wall_time_partial"] and not block["levels"][1]["wall_time_partial"]
+    assert [r["status"] for r in block["levels"]] == ["ok", "ok", "ok", "ok"]
+    assert [r["d_over_dp"] for r in block["levels"]] == pytest.approx([6.25, 12.5, 17.7, 25.0])
+    # Richardson over the finest three at their own ratios recovers order 2 and the limit 1.008 ref
+    assert block["richardson_d_over_dp"] == pytest.approx([12.5, 17.7, 25.0])
+    assert block["refinement_ratios"] == pytest.approx([17.7 / 12.5, 25.0 / 17.7])
+    assert block["richardson_cd"]["order"] == pytest.approx(2.0, rel=1e-6)
+    assert block["richardson_cd"]["extrapolated"] == pytest.approx(1.008 * CHANNEL_100["cd"], rel=1e-9)
+    conv = block["convergence"]["cd"]
+    assert conv["order"]["pass"] and conv["extrapolated"]["pass"] and not conv["finest"]["pass"]
+    assert block["levels"][3]["wall_time_partial"] and not block["levels"][2]["wall_time_partial"]
     text = (folder / "report.md").read_text()
+    assert "Richardson extrapolation over D/dp 12.5, 17.7, 25 (refinement ratios 1.416, 1.412" in text
+    assert ("Convergence targets, C_D (reference ±1 %, order 1-3): finest rung (D/dp 25) +1.10 % from the "
+            "reference, miss; extrapolated +0.80 %, pass; observed order 2.00, pass.") in text
     assert "| 25 | 1000 | 100 | ≥ 900 |" in text and "accurate_ladder_re100_D25" in text.split("## 1.")[0]
     other = tmp_path / "other"
     other.mkdir()
