@@ -153,6 +153,7 @@ ACCURATE_LADDER_DP = (0.04, 0.02, 2.5 / 177, 0.01)
 # ran (2026-12-16/17, 2-2.3 h each here) and so every rung of one Richardson set. At 0.5 h/c0 the mean
 # C_D moves by 0.08 % +- 0.33 % and St by 0.37 % +- 0.14 % at D/dp 12.5, Re 100 (assets/bench/cfl_long).
 ACCURATE_LADDER_COURANT = 0.5
+UNBOUNDED_FINE_DP = 0.02   # the wide domain's second resolution, D/dp 12.5
 
 
 def accurate_cases(quick: bool = False) -> list[Case]:
@@ -182,6 +183,16 @@ def accurate_cases(quick: bool = False) -> list[Case]:
         ov.update(timing)
         cases.append(Case(f"accurate_unbounded_re{re}", "accurate_unbounded", wide, ov,
                           {"re": re, "dp": dp, "d_over_dp": 0.25 / dp, "width_d": 40.0}))
+        if not quick:   # the same at D/dp 12.5 (issue 13 item 4; 200 000 particles): run on its own
+            fine = {**with_start(wide, {**acc, "re": re, "dp": UNBOUNDED_FINE_DP}, DAMPING_S, WIDE_RAMP_S),
+                    **timing}
+            meta = {"re": re, "dp": UNBOUNDED_FINE_DP, "d_over_dp": 0.25 / UNBOUNDED_FINE_DP, "width_d": 40.0}
+            case = Case(f"accurate_unbounded_re{re}_D{0.25 / UNBOUNDED_FINE_DP:g}", "accurate_unbounded",
+                        wide, fine, meta)
+            if case.cost() > LONG_CASE:
+                meta["skip"] = (f"not run: {case.cost():.2g} particle-steps; run it on its own and add it "
+                                "with validation_report --add-run")
+            cases.append(case)
         if re == 20 and not quick:   # confinement: the same case with the side walls 20 D and 80 D apart
             for width in CONFINEMENT_WIDTHS:
                 ovw = {**ov, "domain.width": width, "body.center_y": width / 2}

@@ -21,7 +21,7 @@ ACCURATE_GROUPS = ("accurate_ladder", "accurate_unbounded", "accurate_confinemen
 # the issue's targets, as relative tolerances (equal_time_ratio: accurate error / paper error at
 # equal wall time)
 TARGETS = {"finest_vs_richardson": 0.03, "finest_vs_reference": 0.01, "extrapolated_vs_reference": 0.01,
-           "observed_order": (1.0, 3.0), "unbounded_cd": 0.03, "unbounded_st": 0.03,
+           "observed_order": (1.0, 3.0), "unbounded_cd": 0.03, "unbounded_st": 0.02,
            "unbounded_cl_amplitude": 0.10, "unbounded_wake_length": 0.05, "confinement_cd": 0.01,
            "equal_time_ratio": 1.0 / 3.0}
 CL_AMPLITUDE_RE = 100   # the Re of the unbounded C_L amplitude reference (UNBOUNDED_CL_AMPLITUDE_RE100)
@@ -136,10 +136,10 @@ def _convergence(block: dict) -> dict:
 
 
 class RunFolderError(ValueError):
-    """A run folder that is not a finished run of an accurate-ladder or body case."""
+    """A run folder that is not a finished run of an accurate-ladder, accurate wide-domain or body case."""
 
 
-ADDABLE_GROUPS = ("accurate_ladder", "bodies")
+ADDABLE_GROUPS = ("accurate_ladder", "accurate_unbounded", "bodies")
 
 
 def add_runs_to_data(data: dict, folders, cases) -> list[str]:
@@ -168,10 +168,17 @@ def add_runs_to_data(data: dict, folders, cases) -> list[str]:
             raise RunFolderError(f"{folder}: no readable summary.json with a scene ({exc})") from None
         case = next((c for c in addable if canonical(c.resolved().to_dict()) == scene), None)
         if case is None:
-            raise RunFolderError(f"{folder}: its scene is not the scene of any accurate-ladder or body case")
+            raise RunFolderError(f"{folder}: its scene is not the scene of any accurate-ladder, wide-domain "
+                                 "or body case")
         if summary.get("status") != "ok":
             raise RunFolderError(f"{folder}: the run ended {summary.get('status')}, not ok")
         one = CaseOutputs({case.name: summary}, folder, folders={case.name: folder})
+        if case.group == "accurate_unbounded":
+            rows = [r for r in data["accurate"]["unbounded"] if r["case"] != case.name]
+            rows.append(_accurate_unbounded_row(case, one))
+            data["accurate"]["unbounded"] = sorted(rows, key=lambda r: (r["re"], -r["dp"]))
+            filled.append(case.name)
+            continue
         if case.group == "bodies":
             if "bodies" not in data["accurate"]:   # a report written before the bodies were cases
                 data["accurate"]["bodies"] = body_rows([c for c in cases if c.group == "bodies"],
@@ -267,7 +274,8 @@ def _confinement(cases, wide_rows: list[dict], io: CaseOutputs) -> dict | None:
     if not cases:
         return None
     res = {c.meta["re"] for c in cases}
-    wide_rows = [dict(r) for r in wide_rows if r["re"] in res]
+    dps = {c.meta["dp"] for c in cases}   # the wide domain at the confinement cases' resolution
+    wide_rows = [dict(r) for r in wide_rows if r["re"] in res and r["dp"] in dps]
     rows = [unbounded_row(c, io) for c in cases] + wide_rows
     rows.sort(key=lambda r: r["width_d"])
     wide = wide_rows[0] if wide_rows else None

@@ -113,7 +113,8 @@ def main(argv=None) -> int:
     p.add_argument("folder", type=Path)
     p.add_argument("--add-run", type=Path, action="append", default=[], metavar="RUN_DIR",
                    help="a finished `taichi-sph run --out RUN_DIR` (or a sweep's case folder) of an "
-                        "accurate-ladder or body case's scene: its row goes into the report")
+                        "accurate-ladder, accurate wide-domain or body case's scene: its row goes into "
+                        "the report")
     args = p.parse_args(argv)
     if not (args.folder / "validation.json").is_file():
         print(f"validation_report: error: {args.folder}: no validation.json "

@@ -233,6 +233,17 @@ def test_a_long_rung_run_on_its_own_is_added_to_the_stored_report(report, tmp_pa
     assert ("Convergence targets, C_D (reference ±1 %, order 1-3): finest rung (D/dp 25) +1.10 % from the "
             "reference, miss; extrapolated +0.80 %, pass; observed order 2.00, pass.") in text
     assert "| 25 | 1000 | 100 | ≥ 900 |" in text and "accurate_ladder_re100_D25" in text.split("## 1.")[0]
+    # a wide-domain run at D/dp 12.5 (issue 13 item 4) goes beside the D/dp 6.25 row of its Re
+    wide = tmp_path / "wide"
+    wide.mkdir()
+    fine = by_name["accurate_unbounded_re20_D12.5"]
+    (wide / "summary.json").write_text(json.dumps(_summary(fine, cd=2.08, st=None, wall_time_s=1000.0)))
+    np.savez(wide / "final_state.npz", **_wake_state(fine.resolved(), 0.2325))
+    assert main([str(folder), "--add-run", str(wide)]) == 0
+    rows = json.loads((folder / "validation.json").read_text())["accurate"]["unbounded"]
+    re20 = [r for r in rows if r["re"] == 20]
+    assert [r["d_over_dp"] for r in re20] == [6.25, 12.5] and re20[1]["cd"] == 2.08
+    assert re20[1]["targets"]["cd"]["pass"] and re20[1]["wake_length"] == pytest.approx(0.93, abs=0.05)
     other = tmp_path / "other"
     other.mkdir()
     paper_rung = _summary(by_name["ladder_re100_D25"], **_channel(0, 0, 0, 1))
