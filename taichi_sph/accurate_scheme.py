@@ -226,6 +226,12 @@ class AccurateScheme(SchemeBase):
                 if ti.static(self.dummy):
                     grad_w = wendland_c2_dwdr_over_r(q, self.inv_h4) * r_ij
                     f_p = -self.mass * pressure_ij(acc.p_i, self.state.p_over_rho2[j]) * grad_w
+                    if ti.static(self.has_body and self.p_background != 0.0):
+                        if kind_j == BODY:   # the share of f_p that P_b alone gives (a diagnostic)
+                            rho_j = p.rho[j]
+                            f_b = -self.mass * self.p_background * (
+                                1.0 / (acc.rho_i * acc.rho_i) + 1.0 / (rho_j * rho_j)) * grad_w
+                            self._add_background_share(j, f_b, acc)
                     f_v = ti.math.vec2(0.0, 0.0)
                     if ti.static(self.uses("boundary_viscosity", self.has_body or self.wall_no_slip)):
                         if kind_j == BODY or ti.static(self.wall_no_slip):

@@ -13,8 +13,11 @@ import numpy as np
 
 def coefficients(history: dict, rho0: float, u_ref: float, l_ref: float) -> dict[str, np.ndarray]:
     q = 0.5 * rho0 * u_ref**2 * l_ref
+    zero = np.zeros_like(history["fx"])
     return {"time": history["time"], "cd": history["fx"] / q, "cl": history["fy"] / q,
-            "cd_pressure": history["fx_pressure"] / q, "cd_viscous": history["fx_viscous"] / q}
+            "cd_pressure": history["fx_pressure"] / q, "cd_viscous": history["fx_viscous"] / q,
+            "cd_background": history.get("fx_background", zero) / q,
+            "cl_background": history.get("fy_background", zero) / q}
 
 
 ST_BAND = (0.05, 0.5)   # St = f D / U of vortex shedding behind bluff bodies, confined or not
@@ -135,7 +138,8 @@ def vortex_lift(cl: np.ndarray, heave_acceleration: np.ndarray, diameter: float,
     return cl + (math.pi * diameter / (2.0 * u_ref**2)) * np.asarray(heave_acceleration)
 
 
-SUMMARY_KEYS = ("cd", "cd_pressure", "cd_viscous", "cl_mean", "cl_rms", "cl_amplitude", "cl_amplitude_band",
+SUMMARY_KEYS = ("cd", "cd_pressure", "cd_viscous", "cd_background", "cl_background_rms", "cl_mean", "cl_rms",
+                "cl_amplitude", "cl_amplitude_band",
                 "st", "st_uncertainty", "shedding_snr", "shedding_frequency_hz", "st_source",
                 "average_from_s", "average_to_s")
 
@@ -182,6 +186,16 @@ def block_statistics(time: np.ndarray, cd: np.ndarray, cl: np.ndarray, block_s: 
     return out
 
 
+def _background_share(coeffs: dict, sel) -> dict:
+    """Mean C_D and rms C_L of the background pressure's share of the body force over ``sel`` (None
+    where the history does not carry it)."""
+    if "cd_background" not in coeffs:
+        return {"cd_background": None, "cl_background_rms": None}
+    cl_b = coeffs["cl_background"][sel]
+    return {"cd_background": float(np.mean(coeffs["cd_background"][sel])),
+            "cl_background_rms": float(np.sqrt(np.mean((cl_b - np.mean(cl_b)) ** 2)))}
+
+
 def summarise_forces(coeffs: dict, window: float, l_ref: float, u_ref: float, cl_vortex=None) -> dict:
     """Means over the last ``window`` seconds: C_D and its split, C_L mean/rms/amplitude, St.
 
@@ -197,6 +211,9 @@ def summarise_forces(coeffs: dict, window: float, l_ref: float, u_ref: float, cl
         "cd": float(np.mean(coeffs["cd"][sel])),
         "cd_pressure": float(np.mean(coeffs["cd_pressure"][sel])),
         "cd_viscous": float(np.mean(coeffs["cd_viscous"][sel])),
+        # the background pressure's share of the pressure part: zero in the continuum (a constant
+        # pressure on a closed body), so its mean and the rms of its lift measure a discretisation error
+        **_background_share(coeffs, sel),
         "cl_mean": float(np.mean(cl)),
         "cl_rms": float(np.sqrt(np.mean((cl - np.mean(cl)) ** 2))),
         "cl_amplitude": smoothed_amplitude(t[sel], cl, l_ref, u_ref),

@@ -14,6 +14,11 @@ from .smoothing import boundary_phi, wendland_c2_dwdr_over_r
 from .state import BODY, FLUID, INFLOW, OUTFLOW, is_fluid_like
 from .terms import boundary_repulsion_ib
 
+# per body, the force history's parts: (Fx, Fy) pressure, (Fx, Fy) viscous, and (Fx, Fy) the share of
+# the pressure part that comes from the background pressure alone (inside the pressure part; zero
+# for a scheme without one)
+FORCE_PARTS = 6
+
 
 @ti.data_oriented
 class SchemeBase:
@@ -62,12 +67,12 @@ class SchemeBase:
         # the bodies: how many (several carry a body_id in the record), and whether they move
         # (then each body particle carries x_body, its offset from the body's centre at t = 0)
         self.n_bodies = max(1, len(scene.bodies)) if has_body else 0
-        self.force_width = 4 * self.n_bodies
+        self.force_width = FORCE_PARTS * self.n_bodies
         self.several_bodies = self.n_bodies > 1
         self.moving = has_body and scene.moving_bodies
         self.spinning = "x_wall" in state.record   # a spinning body on dummy walls (Simulation's record)
         if self.has_body:   # force on each body from each fluid particle: per body (Fx, Fy) pressure,
-            # (Fx, Fy) viscous
+            # (Fx, Fy) viscous, (Fx, Fy) the background pressure's share of the pressure part
             self.body_force_i = ti.Vector.field(self.force_width, ti.f32, shape=cap)
             self.body_force_sum = BlockedSum(cap, self._body_force_value, use_f64=f64_sums,
                                              width=self.force_width)
@@ -137,17 +142,27 @@ class SchemeBase:
     def _add_wall_force(self, j: ti.i32, kind_j: ti.i32, f_p: ti.math.vec2, f_v: ti.math.vec2,
                         acc: ti.template()):
         """dv_i/dt += f_p + f_v from boundary particle j; its reaction on the body, when j is one:
-        ``acc.f_body[4 b .. 4 b + 3]`` += (f_p, f_v) for j's body b."""
+        ``acc.f_body[6 b .. 6 b + 3]`` += (f_p, f_v) for j's body b."""
         acc.dvdt += f_p + f_v
         if ti.static(self.has_body):
             if kind_j == BODY:
                 b = self._body_of(j)
                 for k in ti.static(range(self.n_bodies)):
                     if ti.static(not self.several_bodies) or b == k:
-                        acc.f_body[4 * k] += f_p.x
-                        acc.f_body[4 * k + 1] += f_p.y
-                        acc.f_body[4 * k + 2] += f_v.x
-                        acc.f_body[4 * k + 3] += f_v.y
+                        acc.f_body[FORCE_PARTS * k] += f_p.x
+                        acc.f_body[FORCE_PARTS * k + 1] += f_p.y
+                        acc.f_body[FORCE_PARTS * k + 2] += f_v.x
+                        acc.f_body[FORCE_PARTS * k + 3] += f_v.y
+
+    @ti.func
+    def _add_background_share(self, j: ti.i32, f_b: ti.math.vec2, acc: ti.template()):
+        """The part of body particle j's pressure force f_p that comes from the background pressure
+        alone, ``acc.f_body[6 b + 4 .. 6 b + 5]`` += f_b (a diagnostic: already inside f_p)."""
+        b = self._body_of(j)
+        for k in ti.static(range(self.n_bodies)):
+            if ti.static(not self.several_bodies) or b == k:
+                acc.f_body[FORCE_PARTS * k + 4] += f_b.x
+                acc.f_body[FORCE_PARTS * k + 5] += f_b.y
 
     @ti.func
     def _no_body_force(self):
@@ -263,7 +278,7 @@ class SchemeBase:
         return value
 
     def reduce_body_force(self, history, slot: int) -> None:
-        """history[slot] = (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous) of each body [N per
-        metre of span] of the last rate loop: the per-particle forces summed in a fixed order
+        """history[slot] = (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous, Fx_background,
+        Fy_background) of each body [N per metre of span] of the last rate loop: the per-particle forces summed in a fixed order
         (:class:`taichi_sph.blocked.BlockedSum`)."""
         self.body_force_sum.sum_into(self.state.count, history, slot)

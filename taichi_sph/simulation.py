@@ -12,6 +12,7 @@ from .body_motion import BodyMotion
 from .geometry import build_layout, estimate_capacity
 from .neighbours import CellGrid
 from .open_boundaries import ramp_factor
+from .scheme_base import FORCE_PARTS
 from .scene import Scene
 from .state import BODY, FLUID, INFLOW, OUTFLOW, WALL, ParticleState
 HISTORY_CHUNK = 1024
@@ -75,7 +76,8 @@ class Simulation:
         self.flush_every = max(1, min(1000, (2**31 - 1) // max(1, self.state.capacity)))
         self.n_bodies = len(scene.bodies)
         self.motion = BodyMotion(scene) if scene.moving_bodies else None
-        self.history_width = 4 * max(1, self.n_bodies)   # per body: fx, fy pressure, fx, fy viscous
+        # per body: fx, fy pressure, fx, fy viscous, fx, fy the background pressure's share (FORCE_PARTS)
+        self.history_width = FORCE_PARTS * max(1, self.n_bodies)
         self._history = ti.Vector.field(self.history_width, ti.f64 if self.f64_sums else ti.f32,
                                         shape=HISTORY_CHUNK)
         self._history_steps: list[int] = []
@@ -157,13 +159,16 @@ class Simulation:
                 else np.zeros((0, self.history_width)))
 
     def force_history(self, body: int = 0) -> dict[str, np.ndarray]:
-        """Force on body ``body`` (0: the first) per metre of span, in the lab frame: time, fx, fy
-        and their pressure/viscous parts."""
-        data = self._history_data()[:, 4 * body:4 * body + 4]
+        """Force on body ``body`` (0: the first) per metre of span, in the lab frame: time, fx, fy,
+        their pressure/viscous parts, and the share of the pressure part that the background
+        pressure alone gives (``fx_background``, ``fy_background``; zero for a constant pressure
+        on a closed body in the continuum, so it measures a discretisation error of the force)."""
+        data = self._history_data()[:, FORCE_PARTS * body:FORCE_PARTS * (body + 1)]
         steps = np.asarray(self._history_steps, dtype=np.int64)
         return {"step": steps, "time": steps * self.dt,
                 "fx_pressure": data[:, 0], "fy_pressure": data[:, 1],
                 "fx_viscous": data[:, 2], "fy_viscous": data[:, 3],
+                "fx_background": data[:, 4], "fy_background": data[:, 5],
                 "fx": data[:, 0] + data[:, 2], "fy": data[:, 1] + data[:, 3]}
 
     def force_histories(self) -> dict[str, dict[str, np.ndarray]]:
@@ -205,7 +210,8 @@ class Simulation:
         self._unflushed_steps = 0
         self._pending = []
         self._history_steps = [int(s) for s in data["history_steps"]]
-        self._history_chunks = [np.asarray(data["history"], dtype=np.float64).reshape(-1, self.history_width)]
+        self._history_chunks = [_history_of_width(np.asarray(data["history"], dtype=np.float64),
+                                                  max(1, self.n_bodies))]
         if self.motion is not None:
             self.motion.restore({"theta": data["body_theta"], "center": data["body_center"]})
 
@@ -220,3 +226,16 @@ class Simulation:
         kinds = self.state.p.kind.to_numpy()[: self.particle_count]
         return {name: int(np.count_nonzero(kinds == k)) for k, name in
                 ((FLUID, "fluid"), (WALL, "wall"), (BODY, "body"), (INFLOW, "inflow"), (OUTFLOW, "outflow"))}
+
+
+def _history_of_width(history: np.ndarray, n_bodies: int) -> np.ndarray:
+    """A checkpoint's force history as FORCE_PARTS columns per body; one written before the
+    background-pressure share was recorded (four per body) gets zeros there."""
+    history = history.reshape(len(history), -1) if history.size else history.reshape(0, FORCE_PARTS * n_bodies)
+    parts = history.shape[1] // n_bodies
+    if parts == FORCE_PARTS:
+        return history
+    out = np.zeros((len(history), FORCE_PARTS * n_bodies))
+    for k in range(n_bodies):
+        out[:, FORCE_PARTS * k:FORCE_PARTS * k + parts] = history[:, parts * k:parts * (k + 1)]
+    return out

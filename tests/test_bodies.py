@@ -103,6 +103,22 @@ def test_a_body_at_rest_in_fluid_at_rest_feels_no_force():
     assert np.max(np.abs(_fluid_momentum(sim))) < 1e-6 * sim.scene.particle_mass * sim.particle_count
 
 
+def test_the_background_pressure_share_of_the_body_force_is_recorded():
+    """In fluid at rest at rho0 every particle's pressure is the background pressure P_b, so the
+    body's pressure force is all P_b's share (nonzero: the body sits off the fluid's lattice, and a
+    constant pressure cancels on a closed body only in the continuum); with P_b = 0 the share is 0."""
+    off_lattice = {**BOX, "body.center_x": "0.5123", "body.center_y": "0.4871"}
+    sim = _sim(off_lattice)
+    sim.run_steps(1)
+    h = sim.force_history()
+    assert abs(h["fx_pressure"][0]) > 1e-6 * sim.scene.background_pressure * sim.scene.body.diameter
+    assert h["fx_background"][0] == pytest.approx(h["fx_pressure"][0], rel=1e-4)
+    assert h["fy_background"][0] == pytest.approx(h["fy_pressure"][0], rel=1e-4)
+    sim = _sim({**off_lattice, "fluid.background_pressure": "0"})
+    sim.run_steps(1)
+    assert sim.force_history()["fx_background"][0] == 0.0
+
+
 @pytest.mark.parametrize("motion", [{"body.heave_amplitude": "0.05", "body.heave_frequency": "2.0"},
                                     {"body.spin": "1.0", "body.shape": "square", "body.angle": "10"}])
 def test_the_fluid_gains_the_momentum_the_moving_body_gives(motion):
