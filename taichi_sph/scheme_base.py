@@ -279,6 +279,6 @@ class SchemeBase:
 
     def reduce_body_force(self, history, slot: int) -> None:
         """history[slot] = (Fx_pressure, Fy_pressure, Fx_viscous, Fy_viscous, Fx_background,
-        Fy_background) of each body [N per metre of span] of the last rate loop: the per-particle forces summed in a fixed order
-        (:class:`taichi_sph.blocked.BlockedSum`)."""
+        Fy_background) of each body [N per metre of span] of the last rate loop: the per-particle
+        forces summed in a fixed order (:class:`taichi_sph.blocked.BlockedSum`)."""
         self.body_force_sum.sum_into(self.state.count, history, slot)

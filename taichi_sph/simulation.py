@@ -231,7 +231,9 @@ class Simulation:
 def _history_of_width(history: np.ndarray, n_bodies: int) -> np.ndarray:
     """A checkpoint's force history as FORCE_PARTS columns per body; one written before the
     background-pressure share was recorded (four per body) gets zeros there."""
-    history = history.reshape(len(history), -1) if history.size else history.reshape(0, FORCE_PARTS * n_bodies)
+    if not history.size:
+        return history.reshape(0, FORCE_PARTS * n_bodies)
+    history = history.reshape(len(history), -1)
     parts = history.shape[1] // n_bodies
     if parts == FORCE_PARTS:
         return history
