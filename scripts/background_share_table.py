@@ -38,7 +38,8 @@ def main(out: Path) -> int:
     print("|---|" + "---|" * 12)
     for r in rows:
         print(f"| {r['case']} | {r['d_over_dp']:g} | {r['cd']:.4f} | {r['cd_pressure']:.4f} | "
-              f"{r['cd_viscous']:.4f} | {r['cd_background']:+.4f} | {r['cd_gauge']:.4f} | {r['cd_reference']:.4f} | "
+              f"{r['cd_viscous']:.4f} | {r['cd_background']:+.4f} | {r['cd_gauge']:.4f} | "
+              f"{r['cd_reference']:.4f} | "
               f"{100 * r['err_cd']:+.1f} % | {100 * r['err_cd_gauge']:+.1f} % | {r['cl_rms']:.4f} | "
               f"{r['cl_background_rms']:.4f} | {r['wall_time_s']:.0f} |")
     (out / "background_share.json").write_text(json.dumps(rows, indent=2) + "\n")
