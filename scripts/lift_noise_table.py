@@ -1,7 +1,8 @@
 """Tabulate the lift-noise study of scripts/lift_noise_study.sh: for each case, the mean C_D, the
 lift's half peak-to-peak (``cl_amplitude``), rms and shedding-band amplitude, the share of the
-lift's power in bands of St = f D / U over the averaging window, and the particle disorder near the
-body in the final state. Prints Markdown; writes OUT/lift_noise.json.
+lift's power in bands of St = f D / U over the averaging window, the first zero of the lift's
+autocorrelation, and the particle disorder near the body in the final state (where it is kept).
+Prints Markdown; writes OUT/lift_noise.json.
 
 Disorder near the body: fluid particles within one diameter of the surface; the mean and spread of
 their nearest-neighbour distance in units of dp (1 on a square lattice) and the rms of rho/rho0 - 1.
@@ -29,7 +30,16 @@ def band_shares(t: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float) -> li
             for lo, hi in BANDS]
 
 
+def memory_s(t: np.ndarray, cl: np.ndarray) -> float:
+    """The first zero of the detrended lift's autocorrelation [s]: how long the noise remembers."""
+    x = cl - np.polyval(np.polyfit(t, cl, 1), t)
+    ac = np.correlate(x, x, "full")[len(x) - 1:]
+    return float(np.argmax(ac < 0) * np.median(np.diff(t)))
+
+
 def disorder(folder: Path, scene: dict) -> dict:
+    if not (folder / "final_state.npz").exists():   # a stored copy keeps only summary and forces
+        return dict.fromkeys(("near_particles", "nn_mean", "nn_std", "nn_below_0p7", "rho_rms"))
     state = np.load(folder / "final_state.npz")
     body, dp = scene["body"], scene["dp"]
     centre = np.array([body["center_x"], body["center_y"]])
@@ -69,20 +79,23 @@ def main(out: Path) -> int:
                      "cl_rms": s["cl_rms"], "cl_amplitude_band": s.get("cl_amplitude_band"),
                      "band_shares": band_shares(t, cl, l_ref, u_ref),
                      "peak_st": float(freqs[1 + np.argmax(spectrum[1:])] * l_ref / u_ref),
+                     "memory_s": memory_s(t, cl),
                      "dt_s": s["dt_s"], "wall_time_s": s["wall_time_s"], "particles": s["particles"],
                      **disorder(folder, scene)})
     print("| case | C_D | C_L half p2p | C_L rms | C_L band amp. | power St <0.5 | 0.5-1.25 | 1.25-2.5 "
-          "| 2.5-5 | >5 | peak St | nn dist. / dp | nn spread | nn < 0.7 dp | rho rms | wall s |")
-    print("|---|" + "---|" * 15)
+          "| 2.5-5 | >5 | peak St | memory s | nn dist. / dp | nn spread | nn < 0.7 dp | rho rms | wall s |")
+    print("|---|" + "---|" * 16)
     for r in rows:
         if r["status"] != "ok":
-            print(f"| {r['case']} | {r['status']} |" + " |" * 14)
+            print(f"| {r['case']} | {r['status']} |" + " |" * 15)
             continue
         shares = " | ".join(f"{100 * x:.0f} %" for x in r["band_shares"])
+        near = (" | ".join("–" for _ in range(4)) if r["nn_mean"] is None else
+                f"{r['nn_mean']:.3f} | {r['nn_std']:.3f} | {100 * r['nn_below_0p7']:.1f} % | "
+                f"{r['rho_rms']:.4f}")
         print(f"| {r['case']} | {r['cd']:.4f} | {r['cl_amplitude']:.4f} | {r['cl_rms']:.4f} | "
-              f"{r['cl_amplitude_band']:.4f} | {shares} | {r['peak_st']:.2f} | {r['nn_mean']:.3f} | "
-              f"{r['nn_std']:.3f} | {100 * r['nn_below_0p7']:.1f} % | {r['rho_rms']:.4f} | "
-              f"{r['wall_time_s']:.0f} |")
+              f"{r['cl_amplitude_band']:.4f} | {shares} | {r['peak_st']:.2f} | {r['memory_s']:.3f} | "
+              f"{near} | {r['wall_time_s']:.0f} |")
     (out / "lift_noise.json").write_text(json.dumps(rows, indent=2) + "\n")
     return 0
 
