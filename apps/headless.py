@@ -382,6 +382,16 @@ def _body_lines(summary: dict, num) -> list[str]:
             f"St {num(b['st'])}" for b in bodies]
 
 
+def _background_line(summary: dict, num) -> list[str]:
+    """The background pressure's share of the pressure part, where the run has one (a discretisation
+    error: zero in the continuum; docs/validation.md)."""
+    share = summary.get("cd_background")
+    if not share:
+        return []
+    return [f"            of which background-pressure share {num(share, '{:+.4f}')} "
+            f"(zero in the continuum; C_D without it {num(summary['cd'] - share)})"]
+
+
 def format_report(summary: dict) -> str:
     def num(value, fmt="{:.4f}"):
         return "n/a" if value is None else fmt.format(value)
@@ -392,6 +402,7 @@ def format_report(summary: dict) -> str:
         f"C_D         {num(summary['cd'])}  (pressure {num(summary['cd_pressure'])}, "
         f"viscous {num(summary['cd_viscous'])}; mean over t = {num(summary['average_from_s'], '{:.2f}')}"
         f"..{num(summary['average_to_s'], '{:.2f}')} s)",
+        *_background_line(summary, num),
         f"C_L         mean {num(summary['cl_mean'])}, rms {num(summary['cl_rms'])}, "
         f"amplitude {num(summary['cl_amplitude'])}"
         + (f" ({num(summary['cl_amplitude_band'])} in the shedding band St 0.05-0.5)"

@@ -60,7 +60,10 @@ def test_summary_csv_and_report_list_every_body(tmp_path):
     header = (tmp_path / "forces.csv").read_text().splitlines()[0].split(",")
     assert header == ["time", "front_fx", "front_fy", "front_cd", "front_cl", "rear_fx", "rear_fy", "rear_cd",
                       "rear_cl"]
+    # each body records the background pressure's share of its pressure force; the report names it
+    assert all(math.isfinite(b["cd_background"]) for b in summary["bodies"])
     report = format_report(summary)
+    assert ("background-pressure share" in report) == (summary["cd_background"] != 0.0)
     assert any(line.startswith("front ") for line in report.splitlines())
     assert any(line.startswith("rear ") for line in report.splitlines())
 
