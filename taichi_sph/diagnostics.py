@@ -138,8 +138,8 @@ def vortex_lift(cl: np.ndarray, heave_acceleration: np.ndarray, diameter: float,
     return cl + (math.pi * diameter / (2.0 * u_ref**2)) * np.asarray(heave_acceleration)
 
 
-SUMMARY_KEYS = ("cd", "cd_pressure", "cd_viscous", "cd_background", "cl_background_rms", "cl_mean", "cl_rms",
-                "cl_amplitude", "cl_amplitude_band",
+SUMMARY_KEYS = ("cd", "cd_pressure", "cd_viscous", "cd_background", "cl_background", "cl_background_rms",
+                "cl_mean", "cl_rms", "cl_amplitude", "cl_amplitude_band",
                 "st", "st_uncertainty", "shedding_snr", "shedding_frequency_hz", "st_source",
                 "average_from_s", "average_to_s")
 
@@ -187,12 +187,13 @@ def block_statistics(time: np.ndarray, cd: np.ndarray, cl: np.ndarray, block_s: 
 
 
 def _background_share(coeffs: dict, sel) -> dict:
-    """Mean C_D and rms C_L of the background pressure's share of the body force over ``sel`` (None
-    where the history does not carry it)."""
+    """Mean C_D, mean C_L and rms C_L of the background pressure's share of the body force over
+    ``sel`` (None where the history does not carry it)."""
     if "cd_background" not in coeffs:
-        return {"cd_background": None, "cl_background_rms": None}
+        return {"cd_background": None, "cl_background": None, "cl_background_rms": None}
     cl_b = coeffs["cl_background"][sel]
     return {"cd_background": float(np.mean(coeffs["cd_background"][sel])),
+            "cl_background": float(np.mean(cl_b)),
             "cl_background_rms": float(np.sqrt(np.mean((cl_b - np.mean(cl_b)) ** 2)))}
 
 
