@@ -41,9 +41,11 @@ def load_forces(folder: Path) -> dict | None:
     """forces.csv of a case folder (or its gzipped copy, forces.csv.gz, as stored in assets/): time,
     C_D and C_L columns, or None."""
     path = next((p for p in (folder / "forces.csv", folder / "forces.csv.gz") if p.exists()), None)
+    if path is None:
+        return None
     try:
         table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError, TypeError):
+    except (OSError, ValueError):
         return None
     return {"time": table[:, 0], "cd": table[:, 3], "cl": table[:, 4]}
 

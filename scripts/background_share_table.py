@@ -9,14 +9,6 @@ import json
 import sys
 from pathlib import Path
 
-from taichi_sph_apps import references as ref
-
-
-def reference_cd(case: str, re: float) -> tuple[float, str]:
-    if case.startswith("st"):
-        return sum(ref.SCHAFER_TUREK_2D2["cd"]) / 2, "Schafer-Turek 2D-2 (FeatFlow)"
-    return ref.CHANNEL_FREESLIP[int(re)]["cd"], "OpenFOAM, free-slip channel"
-
 
 def main(out: Path) -> int:
     rows = []
@@ -25,7 +17,8 @@ def main(out: Path) -> int:
         if s["status"] != "ok" or s.get("cd_background") is None:
             continue
         scene = s["scene"]
-        cd_ref, source = reference_cd(folder.name, scene["re"])
+        compared = s["compared_with"]   # the run's own reference (taichi_sph_apps.references.reference_for)
+        cd_ref, source = sum(compared["values"]["cd"]) / 2, compared["name"]
         gauge = s["cd"] - s["cd_background"]
         rows.append({"case": folder.name, "d_over_dp": scene["body"]["diameter"] / scene["dp"], "cd": s["cd"],
                      "cd_pressure": s["cd_pressure"], "cd_viscous": s["cd_viscous"],

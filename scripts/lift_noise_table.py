@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from taichi_sph.diagnostics import detrended
 from taichi_sph_apps.validation_io import load_forces
 
 BANDS = ((0.0, 0.5), (0.5, 1.25), (1.25, 2.5), (2.5, 5.0), (5.0, np.inf))
@@ -22,17 +23,15 @@ BANDS = ((0.0, 0.5), (0.5, 1.25), (1.25, 2.5), (2.5, 5.0), (5.0, np.inf))
 
 def band_shares(t: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float) -> list[float]:
     """Share of the detrended lift's power in each St band of BANDS."""
-    x = cl - np.polyval(np.polyfit(t, cl, 1), t)
-    power = np.abs(np.fft.rfft(x)) ** 2
-    st = np.fft.rfftfreq(len(x), float(np.median(np.diff(t)))) * l_ref / u_ref
+    power = np.abs(np.fft.rfft(detrended(t, cl))) ** 2
+    st = np.fft.rfftfreq(len(cl), float(np.median(np.diff(t)))) * l_ref / u_ref
     total = power[1:].sum()
-    return [float(power[(st >= lo) & (st < hi)][st[(st >= lo) & (st < hi)] > 0].sum() / total)
-            for lo, hi in BANDS]
+    return [float(power[(st > 0) & (st >= lo) & (st < hi)].sum() / total) for lo, hi in BANDS]
 
 
 def memory_s(t: np.ndarray, cl: np.ndarray) -> float:
     """The first zero of the detrended lift's autocorrelation [s]: how long the noise remembers."""
-    x = cl - np.polyval(np.polyfit(t, cl, 1), t)
+    x = detrended(t, cl)
     ac = np.correlate(x, x, "full")[len(x) - 1:]
     return float(np.argmax(ac < 0) * np.median(np.diff(t)))
 

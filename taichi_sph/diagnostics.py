@@ -27,7 +27,7 @@ ST_BAND = (0.05, 0.5)   # St = f D / U of vortex shedding behind bluff bodies, c
 MIN_SNR = 30.0
 
 
-def _detrended(time: np.ndarray, signal: np.ndarray) -> np.ndarray:
+def detrended(time: np.ndarray, signal: np.ndarray) -> np.ndarray:
     """The signal less its mean and its linear trend."""
     x = signal - np.mean(signal)
     return x - np.polyval(np.polyfit(time - time[0], x, 1), time - time[0])
@@ -37,7 +37,7 @@ def _spectrum(time: np.ndarray, signal: np.ndarray):
     """Hann-windowed power spectrum of the detrended signal: (freqs, power)."""
     n = len(signal)
     dt = float(np.median(np.diff(time)))
-    x = _detrended(time, signal)
+    x = detrended(time, signal)
     power = np.abs(np.fft.rfft(x * np.hanning(n))) ** 2
     power[0] = 0.0
     return np.fft.rfftfreq(n, dt), power, x
@@ -113,7 +113,7 @@ def band_amplitude(time: np.ndarray, signal: np.ndarray, l_ref: float, u_ref: fl
     if n < 16:
         return 0.0
     dt = float(np.median(np.diff(time)))
-    spectrum = np.fft.rfft(_detrended(time, signal))
+    spectrum = np.fft.rfft(detrended(time, signal))
     st = np.fft.rfftfreq(n, dt) * l_ref / u_ref
     spectrum[(st < band[0]) | (st > band[1])] = 0.0
     return float(math.sqrt(2.0) * np.std(np.fft.irfft(spectrum, n)))
