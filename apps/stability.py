@@ -17,12 +17,13 @@ from pathlib import Path
 import numpy as np
 
 from taichi_sph.devices import ARCHES
+from taichi_sph.diagnostics import drag_drift
 from taichi_sph.scene import load_scene
 
 from .outputs import write_atomic, write_json
 from .validation_cases import SCENES, Case, with_start, run_cases
 from .machine import machine_description
-from .validation_report import _load_forces, git_revision
+from .validation_io import git_revision, load_forces
 
 
 def _base(quick: bool) -> dict:
@@ -107,14 +108,13 @@ def _accurate_variants(base: dict, quick: bool) -> list[Case]:
 
 
 def _drift(folder: Path) -> float | None:
-    """Relative change of mean C_D from the third to the fourth quarter of the run."""
-    forces = _load_forces(folder)
-    if forces is None or len(forces["time"]) < 8:
+    """Relative change of mean C_D across the second half of the run: :func:`drag_drift` (the
+    means of its two halves, the third and the last quarter of the run) over that half."""
+    forces = load_forces(folder)
+    if forces is None:
         return None
-    n = len(forces["time"])
-    q3 = np.mean(forces["cd"][n // 2: 3 * n // 4])
-    q4 = np.mean(forces["cd"][3 * n // 4:])
-    return float((q4 - q3) / abs(q3)) if q3 != 0 else None
+    cd = np.asarray(forces["cd"])
+    return drag_drift(cd[len(cd) // 2:])[1]
 
 
 def stability_table(cases, results: dict, out: Path) -> list[dict]:
@@ -148,7 +148,8 @@ def render_stability(rows: list[dict], machine: str, revision: str, quick: bool)
              "Toy cylinder: the paper's channel at dp = 0.05 m (D/dp = 5), 1.5 s damping, 8 s ramp; "
              "analytic scenes at L/dp = 20. Density error = max |rho/rho0 - 1| over the fluid; "
              "penetrations = checks (every 100 steps) that found fluid inside the body; "
-             "C_D drift = change of mean C_D from the third to the last quarter of the run.",
+             "C_D drift = change of mean C_D from the third to the last quarter of the run, "
+             "over the last half's mean.",
              "", "| case | what | result | step | dt [s] | max density error | max Mach | "
              "penetrations (max inside) | C_D | C_D drift | wall s |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]

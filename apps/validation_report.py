@@ -21,12 +21,11 @@ from .validation_eval import evaluate_paper, report_context, window_statistics
 from .validation_bodies import render_bodies
 from .validation_eval_accurate import (ACCURATE_GROUPS, TARGETS, ablation_verdict, equal_time_comparison,
                                        evaluate_accurate)
-from .validation_io import CaseOutputs, git_revision, group_cases, load_forces, load_validation
+from .validation_io import CaseOutputs, git_revision, group_cases, load_validation
 from .validation_markdown import misses, render_paper
 from .validation_markdown_accurate import misses_accurate, render_accurate
 from .validation_plots import make_plots
 
-_load_forces = load_forces   # the name apps/stability.py imports
 __all__ = ["ACCURATE_GROUPS", "TARGETS", "CaseOutputs", "ablation_verdict", "equal_time_comparison",
            "evaluate", "git_revision", "make_plots", "misses", "misses_accurate", "render_accurate",
            "render_report", "rerender", "window_statistics", "write_report"]

@@ -141,6 +141,19 @@ def test_a_creeping_drag_is_reported_as_drift_with_its_uncertainty():
     assert drag_drift(cd[:20]) == (None, None)
 
 
+def test_the_stability_matrix_drift_is_the_last_half_of_the_run(tmp_path):
+    """`taichi-sph stability`'s C_D drift: drag_drift over the run's second half. A drag rising 8 %
+    over the run: third and last quarter means 1.4 (1 + 0.08 x 0.625) and 1.4 (1 + 0.08 x 0.875),
+    over the last half's 1.4 (1 + 0.08 x 0.75): +1.89 %. No force history: None."""
+    from taichi_sph_apps.stability import _drift
+    t = np.arange(0.0, 10.0, 0.01)
+    cd = 1.4 * (1 + 0.08 * t / 10.0)
+    np.savetxt(tmp_path / "forces.csv", np.column_stack([t, 0 * t, 0 * t, cd, 0 * t]),
+               delimiter=",", header="time,fx,fy,cd,cl", comments="")
+    assert _drift(tmp_path) == pytest.approx(0.02 / 1.06, rel=1e-3)
+    assert _drift(tmp_path / "absent") is None
+
+
 def test_the_report_warns_of_a_drag_that_is_not_stationary():
     """The printed report gives C_D ± its uncertainty and a warning line only past MAX_CD_DRIFT."""
     from taichi_sph_apps.headless import _drift_line, _plus_minus
