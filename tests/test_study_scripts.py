@@ -2,6 +2,7 @@
 whose answer is known."""
 import importlib.util
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -117,3 +118,53 @@ def test_the_drag_drift_table_marks_the_runs_whose_mean_still_moves(tmp_path, ca
     assert "creeping" in rows[0] and "not stationary" in rows[0] and "+1.89 %" in rows[0]
     assert "flat" in rows[1] and "not stationary" not in rows[1]
     assert table.main([str(tmp_path / "absent")]) == 2
+
+
+def test_the_openfoam_square_channel_mesh_family_refines_every_block_alike():
+    """scripts/openfoam_square_channel.py: the geometric grading fills each block exactly; every
+    level keeps the base mesh's expansion ratios and scales the cell counts (13 200 cells at 20
+    cells per side, less the square's 20 x 20 hole, 4x that at 40)."""
+    of = _script("openfoam_square_channel")
+    q = of.geometric_ratio(12.0, 0.05, 40)
+    assert 0.05 * (q ** 40 - 1) / (q - 1) == pytest.approx(12.0, rel=1e-9) and q > 1
+    assert of.geometric_ratio(1.0, 0.1, 10) == 1.0
+    assert of.geometric_ratio(1.0, 0.2, 10) < 1.0
+
+    def cells_and_gradings(text):
+        blocks = re.findall(r"hex \([\d ]+\) \((\d+) (\d+) 1\) "
+                            r"simpleGrading \(([\d.e+-]+) ([\d.e+-]+) 1\)", text)
+        return (sum(int(a) * int(b) for a, b, _, _ in blocks), sorted((g1, g2) for _, _, g1, g2 in blocks),
+                len(blocks))
+
+    n20, g20, blocks = cells_and_gradings(of.block_mesh_dict(20))
+    n40, g40, _ = cells_and_gradings(of.block_mesh_dict(40))
+    assert blocks == 8 and n20 == (40 + 20 + 110) * (30 + 20 + 30) - 20 * 20 and n40 == 4 * n20
+    assert g20 == g40
+
+
+def test_the_openfoam_square_channel_coefficients_come_from_whole_lift_periods(tmp_path):
+    """coefficients(): a force history with F_x = 0.7 + 0.01 sin(2 w t) and F_y = 0.3 sin(w t) at
+    St 0.14 (D = U = rho = 1) gives C_D 1.4, C_L amplitude 0.6 and St 0.14, from the periods
+    after --from; the force.dat of a restart is joined on and its repeated first time dropped."""
+    of = _script("openfoam_square_channel")
+    w = 2 * np.pi * 0.14
+    for start, (t0, t1) in {"0": (0.0, 60.0), "60": (60.0, 120.0)}.items():
+        t = np.arange(t0, t1 + 1e-9, 0.01)
+        fx, fy = 0.7 + 0.01 * np.sin(2 * w * t), 0.3 * np.sin(w * t + 0.3)
+        folder = tmp_path / "postProcessing" / "forces" / start
+        folder.mkdir(parents=True)
+        # OpenFOAM v1912's layout: time, then the total, pressure and viscous force vectors
+        lines = ["# Force", "# Time\t(total_x total_y total_z)\t(pressure_x pressure_y pressure_z)\t"
+                 "(viscous_x viscous_y viscous_z)"]
+        lines += [f"{a:.6f}\t({x:.8e} {y:.8e} 0)\t({0.8 * x:.8e} {0.8 * y:.8e} 0)\t"
+                  f"({0.2 * x:.8e} {0.2 * y:.8e} 0)" for a, x, y in zip(t, fx, fy)]
+        (folder / "force.dat").write_text("\n".join(lines) + "\n")
+    (tmp_path / "case.json").write_text(json.dumps({"cells_per_side": 20, "re": 100.0, "t_end": 120.0}))
+    c = of.coefficients(tmp_path, start=30.0)
+    assert c["cd"] == pytest.approx(1.4, rel=1e-3)
+    assert c["cd_pressure"] == pytest.approx(0.8 * 1.4, rel=1e-3)
+    assert c["cd_viscous"] == pytest.approx(0.2 * 1.4, rel=1e-3)
+    assert c["cl_amplitude"] == pytest.approx(0.6, rel=1e-3)
+    assert c["st"] == pytest.approx(0.14, rel=1e-4)
+    assert c["window"][0] >= 30.0 and c["periods"] >= 10
+    assert "status" in of.coefficients(tmp_path, start=119.0)
