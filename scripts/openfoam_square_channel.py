@@ -9,8 +9,8 @@ No published C_D of this case could be read (assets/references/bodies.md), so th
 its own with an established code outside it (OpenFOAM v1912, Debian's package `openfoam`), as the
 free-slip channel's reference in ../shared/reference was computed.
 
-    python scripts/openfoam_square_channel.py run OUT --cells-per-side 20 [--re 100] [--t-end 200]
-    python scripts/openfoam_square_channel.py summarise OUT [OUT ...] [--from 100]
+    python scripts/openfoam_square_channel.py run OUT --cells-per-side 20 [--family A] [--t-end 150]
+    python scripts/openfoam_square_channel.py summarise OUT [OUT ...] [--from 90] [--json FILE]
 
 `run` writes the case (D = 1, U_max = 1, nu = 1 / Re), meshes it with blockMesh, starts the wake
 off its mirror symmetry with a small transverse velocity behind the square (it sheds sooner; the
@@ -38,7 +38,13 @@ import numpy as np
 
 LENGTH, WIDTH = 50.0, 8.0          # channel, in D
 SQUARE_X, SQUARE_Y = 12.5, 4.0     # the square's centre
-BASE = {"up": 40, "side": 30, "down": 110}   # cell counts at --cells-per-side 20
+# Two mesh families, each refined by scaling its counts at 20 cells per side (up: upstream of the
+# square, side: between it and a wall, down: downstream). A: the square's sides cut into equal
+# cells of D / N. B: every cell that touches the square half that, the sides graded towards the
+# corners, and a quarter more cells in the blocks around (the boundary layer, about D / sqrt(Re)
+# = 0.1 D thick, gets twice the cells at a given N).
+FAMILIES = {"A": {"wall_cell": 1.0, "up": 40, "side": 30, "down": 110},
+            "B": {"wall_cell": 0.5, "up": 50, "side": 38, "down": 138}}
 
 
 def geometric_ratio(length: float, first: float, n: int) -> float:
@@ -56,25 +62,35 @@ def geometric_ratio(length: float, first: float, n: int) -> float:
     return 0.5 * (lo + hi)
 
 
-def block_mesh_dict(n_side_square: int) -> str:
-    """Eight hex blocks around the square (a 3 x 3 layout with the middle one left out)."""
+def block_mesh_dict(n_side_square: int, family: str = "A") -> str:
+    """Eight hex blocks around the square (a 3 x 3 layout with the middle one left out), of mesh
+    ``family`` (:data:`FAMILIES`) at N = ``n_side_square`` cells along each side of the square."""
+    base = FAMILIES[family]
+    wall_cell = base["wall_cell"]
     half = 0.5
     xs = [0.0, SQUARE_X - half, SQUARE_X + half, LENGTH]
     ys = [0.0, SQUARE_Y - half, SQUARE_Y + half, WIDTH]
     scale = n_side_square / 20.0
-    n_up, n_side, n_down = (int(round(BASE[k] * scale)) for k in ("up", "side", "down"))
-    first20 = 1.0 / 20.0   # the base mesh's first cell; its expansion ratios are kept on refinement
+    n_up, n_side, n_down = (int(round(base[k] * scale)) for k in ("up", "side", "down"))
+    if n_side_square % 2 and wall_cell != 1.0:
+        raise ValueError("a graded side needs an even number of cells")
+    first20 = wall_cell / 20.0   # the base mesh's first cell; its expansion ratios are kept on refinement
 
     def expansion(length, n_base):
         q = geometric_ratio(length, first20, n_base)
         return q ** (n_base - 1)   # largest over smallest cell
 
-    e_up = 1.0 / expansion(xs[1] - xs[0], BASE["up"])      # last (at the square) over first
-    e_down = expansion(xs[3] - xs[2], BASE["down"])
-    e_low = 1.0 / expansion(ys[1] - ys[0], BASE["side"])
-    e_high = expansion(ys[3] - ys[2], BASE["side"])
+    e_up = 1.0 / expansion(xs[1] - xs[0], base["up"])      # last (at the square) over first
+    e_down = expansion(xs[3] - xs[2], base["down"])
+    e_low = 1.0 / expansion(ys[1] - ys[0], base["side"])
+    e_high = expansion(ys[3] - ys[2], base["side"])
     nx, ny = [n_up, n_side_square, n_down], [n_side, n_side_square, n_side]
-    gx, gy = [e_up, 1.0, e_down], [e_low, 1.0, e_high]
+    middle = "1"
+    if wall_cell != 1.0:   # two-sided: from the corner to the side's middle and back
+        e_half = expansion(half, 10)
+        middle = f"((0.5 0.5 {e_half:.8g}) (0.5 0.5 {1.0 / e_half:.8g}))"
+    gx = [f"{e_up:.8g}", middle, f"{e_down:.8g}"]
+    gy = [f"{e_low:.8g}", middle, f"{e_high:.8g}"]
 
     def v(i, j, k):
         return k * 16 + j * 4 + i
@@ -88,7 +104,7 @@ def block_mesh_dict(n_side_square: int) -> str:
             hexa = [v(i, j, 0), v(i + 1, j, 0), v(i + 1, j + 1, 0), v(i, j + 1, 0),
                     v(i, j, 1), v(i + 1, j, 1), v(i + 1, j + 1, 1), v(i, j + 1, 1)]
             blocks.append(f"    hex ({' '.join(map(str, hexa))}) ({nx[i]} {ny[j]} 1) "
-                          f"simpleGrading ({gx[i]:.8g} {gy[j]:.8g} 1)")
+                          f"simpleGrading ({gx[i]} {gy[j]} 1)")
 
     def xface(i, j):   # the face at x = xs[i] between ys[j] and ys[j + 1]
         return f"({v(i, j, 0)} {v(i, j, 1)} {v(i, j + 1, 1)} {v(i, j + 1, 0)})"
@@ -253,22 +269,23 @@ def _run(cmd: list[str], case: Path, log: str) -> None:
         raise SystemExit(f"openfoam_square_channel: {cmd[0]} failed (exit {rc}); see {case / log}")
 
 
-def run(out: Path, n: int, re_: float, t_end: float) -> None:
+def run(out: Path, n: int, re_: float, t_end: float, family: str = "A") -> None:
     if shutil.which("pimpleFoam") is None:
         raise SystemExit("openfoam_square_channel: pimpleFoam not found (apt-get install openfoam)")
     case = out
     fresh = not (case / "constant" / "polyMesh" / "owner").exists()
     for d in ("system", "constant", "0"):
         (case / d).mkdir(parents=True, exist_ok=True)
-    (case / "system" / "blockMeshDict").write_text(block_mesh_dict(n))
-    (case / "system" / "controlDict").write_text(control_dict(t_end, 0.2 / n))
+    (case / "system" / "blockMeshDict").write_text(block_mesh_dict(n, family))
+    (case / "system" / "controlDict").write_text(control_dict(t_end, 0.2 * FAMILIES[family]["wall_cell"] / n))
     (case / "system" / "fvSchemes").write_text(FV_SCHEMES)
     (case / "system" / "fvSolution").write_text(FV_SOLUTION)
     (case / "constant" / "transportProperties").write_text(
         _header("dictionary", "transportProperties") + f"transportModel Newtonian;\nnu {1.0 / re_:.10g};\n")
     (case / "constant" / "turbulenceProperties").write_text(
         _header("dictionary", "turbulenceProperties") + "simulationType laminar;\n")
-    (case / "case.json").write_text(json.dumps({"cells_per_side": n, "re": re_, "t_end": t_end}))
+    (case / "case.json").write_text(json.dumps({"cells_per_side": n, "family": family, "re": re_,
+                                                "t_end": t_end}))
     if fresh:
         _run(["blockMesh"], case, "blockMesh.log")
         _run(["checkMesh"], case, "checkMesh.log")
@@ -301,7 +318,8 @@ def coefficients(case: Path, start: float) -> dict:
     ts, cls = t[sel], cl[sel] - np.mean(cl[sel])
     ups = np.nonzero((cls[:-1] < 0) & (cls[1:] >= 0))[0]
     if len(ups) < 3:
-        return {"case": str(case), "status": "no shedding after t = {start}"}
+        return {"case": str(case), **json.loads((case / "case.json").read_text()),
+                "status": f"fewer than three lift periods after t = {start:g}"}
     # the up-crossing times, interpolated
     tc = ts[ups] - cls[ups] * (ts[ups + 1] - ts[ups]) / (cls[ups + 1] - cls[ups])
     periods = np.diff(tc)
@@ -321,26 +339,39 @@ def coefficients(case: Path, start: float) -> dict:
             "periods": int(len(periods)), "window": [float(tc[0]), float(tc[-1])]}
 
 
-def summarise(cases: list[Path], start: float) -> int:
-    rows = [coefficients(c, start) for c in cases]
-    print("| N (cells per side) | window | periods | C_D | pressure | viscous | C_L amplitude | St |")
-    print("|---|---|---|---|---|---|---|---|")
+def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> int:
+    """A Markdown table of the levels (coefficients on U_max, and C_D and St on the mean inflow
+    speed, U_max * 2/3, as taichi-sph reports them), and Richardson over the finest three."""
+    from taichi_sph_apps.analytic import richardson
+    missing = [str(c) for c in cases if not (c / "case.json").is_file()]
+    if missing:
+        print(f"openfoam_square_channel: error: not a case folder: {', '.join(missing)}", file=sys.stderr)
+        return 2
+    rows = sorted((coefficients(c, start) for c in cases), key=lambda r: r.get("cells_per_side", 0))
+    print(f"Averages over whole lift periods after t = {start:g} D/U_max.\n")
+    print("| cells per side | window (D/U_max) | periods | C_D | pressure | viscous | C_L amplitude | St | "
+          "C_D on mean U | St on mean U |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         if "cd" not in r:
-            print(f"| {r['case']} | {r['status']} |")
+            print(f"| {r['cells_per_side']} | {r['status']} |")
             continue
         print(f"| {r['cells_per_side']} | {r['window'][0]:.1f}-{r['window'][1]:.1f} | {r['periods']} | "
               f"{r['cd']:.4f} | {r['cd_pressure']:.4f} | {r['cd_viscous']:.4f} | {r['cl_amplitude']:.4f} | "
-              f"{r['st']:.4f} |")
-    done = sorted((r for r in rows if "cd" in r), key=lambda r: r["cells_per_side"])
+              f"{r['st']:.4f} | {r['cd'] * 9 / 4:.4f} | {r['st'] * 3 / 2:.4f} |")
+    done = [r for r in rows if "cd" in r][-3:]
+    extrapolated = {}
     if len(done) == 3:
-        from taichi_sph.diagnostics import richardson
         n = [r["cells_per_side"] for r in done]
-        ratios = (n[1] / n[0], n[2] / n[1])
-        for key in ("cd", "st"):
-            rich = richardson([r[key] for r in done], ratios)
-            print(f"\nRichardson {key}: {rich}")
-    print("\n" + json.dumps(rows, indent=1))
+        for key in ("cd", "cd_pressure", "st", "cl_amplitude"):
+            rich = richardson([r[key] for r in done], (n[1] / n[0], n[2] / n[1]))
+            extrapolated[key] = rich
+            value = "none" if rich["extrapolated"] is None else f"{rich['extrapolated']:.4f}"
+            order = "none" if rich["order"] is None else f"{rich['order']:.2f}"
+            print(f"\nRichardson over {n[0]}, {n[1]}, {n[2]} cells per side, {key}: extrapolated {value}, "
+                  f"observed order {order}" + (f" ({rich['note']})" if rich["note"] else "") + ".")
+    if json_out is not None:
+        json_out.write_text(json.dumps({"levels": rows, "richardson": extrapolated, "from": start}, indent=1))
     return 0
 
 
@@ -351,17 +382,22 @@ def main(argv=None) -> int:
     r.add_argument("out", type=Path)
     r.add_argument("--cells-per-side", type=int, default=20)
     r.add_argument("--re", type=float, default=100.0)
-    r.add_argument("--t-end", type=float, default=200.0)
+    r.add_argument("--t-end", type=float, default=150.0)
+    r.add_argument("--family", choices=sorted(FAMILIES), default="A", help="the mesh family (FAMILIES)")
     s = sub.add_parser("summarise")
     s.add_argument("cases", type=Path, nargs="+")
-    s.add_argument("--from", dest="start", type=float, default=100.0)
+    s.add_argument("--from", dest="start", type=float, default=90.0)
+    s.add_argument("--json", type=Path, default=None, help="also write the levels and Richardson here")
     args = parser.parse_args(argv)
     if args.command == "run":
         if args.cells_per_side < 4:
             parser.error("--cells-per-side must be at least 4")
-        run(args.out, args.cells_per_side, args.re, args.t_end)
+        try:
+            run(args.out, args.cells_per_side, args.re, args.t_end, args.family)
+        except ValueError as exc:
+            parser.error(str(exc))
         return 0
-    return summarise(args.cases, args.start)
+    return summarise(args.cases, args.start, args.json)
 
 
 if __name__ == "__main__":

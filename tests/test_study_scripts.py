@@ -140,6 +140,16 @@ def test_the_openfoam_square_channel_mesh_family_refines_every_block_alike():
     n40, g40, _ = cells_and_gradings(of.block_mesh_dict(40))
     assert blocks == 8 and n20 == (40 + 20 + 110) * (30 + 20 + 30) - 20 * 20 and n40 == 4 * n20
     assert g20 == g40
+    # family B: the square's sides graded towards the corners (a two-sided multi-grading whose
+    # first cell is half of A's D / N), more cells around; an odd N cannot be split in two
+    text = of.block_mesh_dict(20, "B")
+    e_half = float(re.search(r"\(\(0\.5 0\.5 ([\d.e+-]+)\)", text).group(1))
+    q = e_half ** (1 / 9)
+    assert 0.5 / 20 * (q ** 10 - 1) / (q - 1) == pytest.approx(0.5, rel=1e-6)
+    blocks_b = re.findall(r"hex \([\d ]+\) \((\d+) (\d+) 1\)", text)
+    assert sum(int(a) * int(b) for a, b in blocks_b) == (50 + 20 + 138) * (38 + 20 + 38) - 20 * 20
+    with pytest.raises(ValueError):
+        of.block_mesh_dict(15, "B")
 
 
 def test_the_openfoam_square_channel_coefficients_come_from_whole_lift_periods(tmp_path):
@@ -167,4 +177,4 @@ def test_the_openfoam_square_channel_coefficients_come_from_whole_lift_periods(t
     assert c["cl_amplitude"] == pytest.approx(0.6, rel=1e-3)
     assert c["st"] == pytest.approx(0.14, rel=1e-4)
     assert c["window"][0] >= 30.0 and c["periods"] >= 10
-    assert "status" in of.coefficients(tmp_path, start=119.0)
+    assert "three lift periods after t = 119" in of.coefficients(tmp_path, start=119.0)["status"]
