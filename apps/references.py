@@ -85,13 +85,46 @@ def _range_error(value: float, low: float, high: float) -> float:
     return 0.0
 
 
+# A square cylinder in a channel, the set-up of Breuer, Bernsdorf, Zeiser & Durst (2000), Int. J.
+# Heat Fluid Flow 21:186 (blockage 1/8, channel 50 D, the square 12.5 D from the inlet, Poiseuille
+# inflow, no-slip walls, Re 100 on the peak inflow speed U_max). Their C_D was not found in a text
+# we could read, so this is a grid solution computed outside the SPH code: OpenFOAM v1912
+# pimpleFoam on two structured mesh families (scripts/openfoam_square_channel.py,
+# assets/references/square_channel_openfoam/), each Richardson-extrapolated over three levels
+# (observed orders 1.6 and 2.1 for C_D); the two extrapolations (C_D 1.3577 and 1.3668, St 0.1401
+# and 0.1393, C_L amplitude 0.1905 and 0.1957 on U_max) and their midpoint, the reference, whose
+# half-difference (0.3 % for C_D and St, 1.4 % for the lift) is its uncertainty. On the MEAN
+# inflow speed U = 2/3 U_max, as taichi-sph reports: C_D x 9/4, St x 3/2, C_L x 9/4.
+SQUARE_CHANNEL_EXTRAPOLATIONS_UMAX = {"cd": (1.3577, 1.3668), "st": (0.1401, 0.1393),
+                                      "cl_amplitude": (0.1905, 0.1957)}
+_TO_MEAN_U = {"cd": 9 / 4, "st": 3 / 2, "cl_amplitude": 9 / 4}
+SQUARE_CHANNEL_RE100 = {k: _TO_MEAN_U[k] * 0.5 * (a + b)
+                        for k, (a, b) in SQUARE_CHANNEL_EXTRAPOLATIONS_UMAX.items()}
+SQUARE_CHANNEL_SOURCE = ("OpenFOAM v1912 grid solution of Breuer et al. (2000)'s square-cylinder channel "
+                         "(blockage 1/8, Re 100 on U_max), computed for this project and Richardson-"
+                         "extrapolated on two mesh families (assets/references/square_channel_openfoam/); "
+                         "on the mean inflow speed")
+
+
 def reference_for(scene) -> dict | None:
     """The published or externally computed reference that matches this scene's configuration
     (geometry, confinement, inflow and Re), or None: the paper's channel with free-slip walls
     (OpenFOAM), Schafer-Turek 2D-1, or a circle between free-slip walls at least 40 D apart
     (the unbounded cylinder). Each entry: name, source, and per quantity a (low, high) range."""
     d, b, re = scene.domain, scene.body, round(scene.reynolds, 6)
-    if b.shape != "circle" or not scene.has_inflow:
+    if not scene.has_inflow:
+        return None
+    if b.shape == "square":
+        side = b.diameter
+        if (d.side_walls == "no_slip" and scene.inflow.profile == "parabolic" and _close(b.angle % 90.0, 0.0)
+                and _close(d.width / side, 8.0) and _close(d.length / side, 50.0)
+                and _close(b.center_x / side, 12.5) and _close(b.center_y, d.width / 2)
+                and _close(re, 200.0 / 3.0, tol=1e-4)):
+            return {"name": "square cylinder in a channel, blockage 1/8, Re 100 on U_max (66.7 on U)",
+                    "source": SQUARE_CHANNEL_SOURCE,
+                    "values": {k: (v, v) for k, v in SQUARE_CHANNEL_RE100.items()}}
+        return None
+    if b.shape != "circle":
         return None
     if (d.side_walls == "free_slip" and scene.inflow.profile == "uniform" and _close(d.length, 5.0)
             and _close(d.width, 2.5) and _close(b.diameter, 0.25) and _close(b.center_x, 2.2)

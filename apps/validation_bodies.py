@@ -16,12 +16,15 @@ SET_UP = {"rotating": "spin α = {spin:g}, free-slip walls 16 D apart",
 
 def _reference(case, summary: dict) -> tuple[dict, str | None]:
     """(reference values, source) of a body case: Stojkovic's table for the rotating cylinder,
-    the forcing's f D / U for the heaving one; none found for the others."""
+    the forcing's f D / U for the heaving one, the OpenFOAM grid solution's (the midpoint of its
+    two mesh families' extrapolations) for the square in a channel; none found for the tandem."""
     kind = case.meta["kind"]
     if kind == "rotating":
         return ref.ROTATING_RE100[case.meta["spin"]], ref.ROTATING_SOURCE
     if kind == "oscillating":
         return {"st": summary.get("heave_st")}, ref.LOCK_IN_SOURCE
+    if kind == "square":
+        return {k: ref.SQUARE_CHANNEL_RE100[k] for k in ("cd", "st")}, ref.SQUARE_CHANNEL_SOURCE
     return {}, None
 
 

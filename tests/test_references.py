@@ -48,3 +48,17 @@ def test_the_channel_reference_table_is_the_one_kept_in_the_repository():
     for re, values in CHANNEL_FREESLIP.items():
         for key, value in values.items():
             assert rows[re][key] == value, (re, key)
+
+
+def test_the_square_in_breuers_channel_is_judged_against_the_grid_solution_on_the_mean_speed():
+    """The shipped square-cylinder scene (Re 100 on U_max = 66.7 on the mean U) gets the OpenFOAM
+    grid solution's midpoint, converted to the mean inflow speed (C_D x 9/4, St x 3/2); the same
+    channel at another Re, a turned square or a circle there get none."""
+    from taichi_sph_apps.references import SQUARE_CHANNEL_EXTRAPOLATIONS_UMAX as umax
+    scene = load_scene("assets/scenes/square_cylinder_channel.toml")
+    cd = 9 / 4 * sum(umax["cd"]) / 2
+    ref = compare_with_reference(scene, {"cd": 1.03 * cd, "st": 3 / 2 * sum(umax["st"]) / 2})
+    assert ref["name"].startswith("square cylinder") and "OpenFOAM" in ref["source"]
+    assert ref["errors"]["cd"] == pytest.approx(0.03) and ref["errors"]["st"] == pytest.approx(0.0, abs=1e-12)
+    for other in ({"re": "100"}, {"body.angle": "30"}, {"body.shape": "circle"}):
+        assert reference_for(load_scene("assets/scenes/square_cylinder_channel.toml", other)) is None
