@@ -109,8 +109,9 @@ SQUARE_CHANNEL_SOURCE = ("OpenFOAM v1912 grid solution of Breuer et al. (2000)'s
 def reference_for(scene) -> dict | None:
     """The published or externally computed reference that matches this scene's configuration
     (geometry, confinement, inflow and Re), or None: the paper's channel with free-slip walls
-    (OpenFOAM), Schafer-Turek 2D-1, or a circle between free-slip walls at least 40 D apart
-    (the unbounded cylinder). Each entry: name, source, and per quantity a (low, high) range."""
+    (OpenFOAM), Schafer-Turek 2D-1 and 2D-2, a circle between free-slip walls at least 40 D apart
+    (the unbounded cylinder), or the square in Breuer's channel (the OpenFOAM grid solution).
+    Each entry: name, source, and per quantity a (low, high) range."""
     d, b, re = scene.domain, scene.body, round(scene.reynolds, 6)
     if not scene.has_inflow:
         return None

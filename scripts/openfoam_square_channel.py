@@ -269,10 +269,9 @@ def _run(cmd: list[str], case: Path, log: str) -> None:
         raise SystemExit(f"openfoam_square_channel: {cmd[0]} failed (exit {rc}); see {case / log}")
 
 
-def run(out: Path, n: int, re_: float, t_end: float, family: str = "A") -> None:
+def run(case: Path, n: int, re_: float, t_end: float, family: str = "A") -> None:
     if shutil.which("pimpleFoam") is None:
         raise SystemExit("openfoam_square_channel: pimpleFoam not found (apt-get install openfoam)")
-    case = out
     fresh = not (case / "constant" / "polyMesh" / "owner").exists()
     for d in ("system", "constant", "0"):
         (case / d).mkdir(parents=True, exist_ok=True)
@@ -294,7 +293,7 @@ def run(out: Path, n: int, re_: float, t_end: float, family: str = "A") -> None:
 
 
 def load_forces(case: Path) -> dict:
-    """time, and F_x, F_y split into pressure and viscous parts, from every restart's force.dat."""
+    """time, F_x, F_y, and F_x's pressure and viscous parts, from every restart's force.dat."""
     rows = []
     for path in sorted((case / "postProcessing" / "forces").glob("*/force*.dat"),
                        key=lambda p: float(p.parent.name)):
@@ -303,11 +302,11 @@ def load_forces(case: Path) -> dict:
                 continue
             nums = [float(x) for x in re.findall(r"[-+0-9.eE]+", line)]
             # time (total x y z) (pressure x y z) (viscous x y z)
-            rows.append([nums[0], nums[1], nums[2], nums[4], nums[5], nums[7], nums[8]])
+            rows.append([nums[0], nums[1], nums[2], nums[4], nums[7]])
     a = np.array(rows)
     _, keep = np.unique(a[:, 0], return_index=True)   # a restart repeats its first time
     a = a[keep]
-    return {"t": a[:, 0], "fx": a[:, 1], "fy": a[:, 2], "fx_p": a[:, 3], "fx_v": a[:, 5]}
+    return {"t": a[:, 0], "fx": a[:, 1], "fy": a[:, 2], "fx_p": a[:, 3], "fx_v": a[:, 4]}
 
 
 def coefficients(case: Path, start: float) -> dict:
