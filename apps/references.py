@@ -110,11 +110,15 @@ def reference_for(scene) -> dict | None:
     """The published or externally computed reference that matches this scene's configuration
     (geometry, confinement, inflow and Re), or None: the paper's channel with free-slip walls
     (OpenFOAM), Schafer-Turek 2D-1 and 2D-2, a circle between free-slip walls at least 40 D apart
-    (the unbounded cylinder), or the square in Breuer's channel (the OpenFOAM grid solution).
+    (the unbounded cylinder), the square in Breuer's channel, the spinning cylinder's and the
+    tandem pair's channels of the body scenes (OpenFOAM grid solutions).
     Each entry: name, source, and per quantity a (low, high) range."""
     d, b, re = scene.domain, scene.body, round(scene.reynolds, 6)
     if not scene.has_inflow:
         return None
+    body_channel = _body_channel_reference(scene)
+    if body_channel is not None or len(scene.bodies) > 1:
+        return body_channel
     if b.shape == "square":
         side = b.diameter
         if (d.side_walls == "no_slip" and scene.inflow.profile == "parabolic" and _close(b.angle % 90.0, 0.0)
@@ -170,3 +174,54 @@ def compare_with_reference(scene, summary: dict) -> dict | None:
         value = summary.get(key)
         errors[key] = None if value is None or low == 0 else _range_error(value, low, high)
     return {**ref, "errors": errors}
+
+# The body scenes' own channels (free-slip side walls 16 D apart, uniform inflow, Re 100): the
+# spinning cylinder (assets/scenes/rotating_cylinder_re100.toml, 5 m x 4 m, D = 0.25 m at
+# (1.5, 2.0)) and the tandem pair (tandem_cylinders_re100.toml, 6 m x 4 m, at (1.5, 2.0) and
+# (2.25, 2.0)). Their published values are for an unbounded domain (Stojkovic et al.) or were not
+# found (the tandem), so these are grid solutions of exactly those channels computed outside
+# the SPH code: OpenFOAM v1912 pimpleFoam on O-grids of 64, 96 and 144 cells around each
+# circle (scripts/openfoam_cylinders.py, assets/references/cylinders_channel_openfoam/), each
+# quantity Richardson-extrapolated over the three levels where their differences shrink
+# monotonically, else the finest level's value. Coefficients on U and D.
+CYLINDERS_CHANNEL_SOURCE = ("OpenFOAM v1912 grid solution of the scene's own channel (free-slip walls "
+                            "16 D apart, uniform inflow), computed for this project over O-grids of 64-144 "
+                            "cells around (assets/references/cylinders_channel_openfoam/)")
+# the spinning cylinder at alpha = 1: Richardson at orders 2.14 (C_D), 2.57 (C_L) and 2.01 (St),
+# 0.5 %, 0.06 % and 1.2 % beyond the finest level; alpha = 1.5 has two levels so far and 0.5 none,
+# so those spins keep Stojkovic's unbounded values
+ROTATING_CHANNEL_RE100 = {1.0: {"cd": 1.2219, "cl_mean": -2.5965, "st": 0.1756}}
+# the tandem pair: the upstream cylinder's C_D (extrapolated at order 2.85; the finest level 0.04 %
+# above), the downstream one's (order 1.98), and St from the downstream cylinder's lift, the one
+# that sheds (order 1.59, 1.1 % above the finest level; the upstream lift's gives 0.1202)
+TANDEM_CHANNEL_RE100 = {"cd": 1.2342, "cd_downstream": -0.0392, "st": 0.1205}
+_ROTATING_CHANNEL = (5.0, 4.0, ((1.5, 2.0),))
+_TANDEM_CHANNEL = (6.0, 4.0, ((1.5, 2.0), (2.25, 2.0)))
+
+
+def _in_body_channel(scene, length: float, width: float, centres) -> bool:
+    """The scene is the body scenes' channel: free-slip walls, uniform inflow, Re 100, and
+    circles of D = 0.25 m at exactly ``centres``, none heaving."""
+    d = scene.domain
+    return (d.side_walls == "free_slip" and scene.inflow.profile == "uniform" and _close(d.length, length)
+            and _close(d.width, width) and _close(round(scene.reynolds, 6), 100.0)
+            and len(scene.bodies) == len(centres)
+            and all(b.shape == "circle" and _close(b.diameter, 0.25) and _close(b.center_x, x)
+                    and _close(b.center_y, y) and b.heave_amplitude == 0.0
+                    for b, (x, y) in zip(scene.bodies, centres)))
+
+
+def _body_channel_reference(scene) -> dict | None:
+    """The grid solution of the spinning cylinder's or the tandem pair's channel, or None."""
+    if _in_body_channel(scene, *_TANDEM_CHANNEL) and all(b.spin == 0.0 for b in scene.bodies):
+        return {"name": "two cylinders 3 D apart in tandem, Re 100, free-slip walls 16 D apart "
+                        "(the upstream cylinder's C_D)",
+                "source": CYLINDERS_CHANNEL_SOURCE,
+                "values": {k: (TANDEM_CHANNEL_RE100[k],) * 2 for k in ("cd", "st")}}
+    if _in_body_channel(scene, *_ROTATING_CHANNEL):
+        spin = next((a for a in ROTATING_CHANNEL_RE100 if _close(scene.body.spin, a)), None)
+        if spin is not None:
+            return {"name": f"cylinder spinning at alpha = {spin:g}, Re 100, free-slip walls 16 D apart",
+                    "source": CYLINDERS_CHANNEL_SOURCE,
+                    "values": {k: (v, v) for k, v in ROTATING_CHANNEL_RE100[spin].items()}}
+    return None

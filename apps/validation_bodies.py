@@ -15,16 +15,22 @@ SET_UP = {"rotating": "spin α = {spin:g}, free-slip walls 16 D apart",
 
 
 def _reference(case, summary: dict) -> tuple[dict, str | None]:
-    """(reference values, source) of a body case: Stojkovic's table for the rotating cylinder,
-    the forcing's f D / U for the heaving one, the OpenFOAM grid solution's (the midpoint of its
-    two mesh families' extrapolations) for the square in a channel; none found for the tandem."""
+    """(reference values, source) of a body case: the OpenFOAM grid solution of its own channel
+    for the spinning cylinder (Stojkovic's unbounded table at a spin without one) and the tandem
+    pair (the upstream cylinder's C_D, the pair's St), the forcing's f D / U for the heaving
+    one, and for the square in a channel the midpoint of its grid solution's two mesh families."""
     kind = case.meta["kind"]
     if kind == "rotating":
+        grid = ref.ROTATING_CHANNEL_RE100.get(case.meta["spin"])
+        if grid is not None:
+            return dict(grid), ref.CYLINDERS_CHANNEL_SOURCE
         return ref.ROTATING_RE100[case.meta["spin"]], ref.ROTATING_SOURCE
     if kind == "oscillating":
         return {"st": summary.get("heave_st")}, ref.LOCK_IN_SOURCE
     if kind == "square":
         return {k: ref.SQUARE_CHANNEL_RE100[k] for k in ("cd", "st")}, ref.SQUARE_CHANNEL_SOURCE
+    if kind == "tandem":
+        return {k: ref.TANDEM_CHANNEL_RE100[k] for k in ("cd", "st")}, ref.CYLINDERS_CHANNEL_SOURCE
     return {}, None
 
 
@@ -37,12 +43,19 @@ def body_row(case, io: CaseOutputs) -> dict:
     row["d_over_dp"] = scene.body.diameter / scene.dp
     row["bodies"] = [{k: b.get(k) for k in ("name", "cd", "cl_mean", "st")}
                      for b in summary.get("bodies", [])]
+    if row["st"] is None:   # several bodies, the first one's lift without a peak: the wake's St is
+        shedding = next((b for b in row["bodies"] if b["st"] is not None), None)   # the one that sheds
+        if shedding is not None:
+            row["st"], row["st_source"] = shedding["st"], f"{shedding['name']} cylinder's lift"
     values, source = _reference(case, summary)
     row["reference"], row["source"] = values, source
     for key, tolerance in TARGETS.items():
         err = rel(row.get(key), values.get(key))
         row[f"err_{key}"] = err
         row[f"pass_{key}"] = None if err is None else abs(err) <= tolerance
+    if case.meta["kind"] == "rotating" and source != ref.ROTATING_SOURCE:   # the published, unbounded values
+        published = ref.ROTATING_RE100[case.meta["spin"]]
+        row["published"] = {key: rel(row.get(key), published[key]) for key in TARGETS}
     return row
 
 
@@ -77,6 +90,11 @@ def render_bodies(rows: list[dict]) -> list[str]:
                 for b in r["bodies"]) + ".")
         if r.get("st_source") and r["st_source"] != "lift":
             L.append(f"{r['case']}: St from the {r['st_source']}.")
+        if r.get("published"):
+            e = r["published"]
+            L.append(f"{r['case']} against {ref.ROTATING_SOURCE}: C_D {pct(e['cd'])}, mean C_L "
+                     f"{pct(e['cl_mean'])}, St {pct(e['st'])} (the difference includes the channel's "
+                     "confinement).")
     sources = sorted({r["source"] for r in rows if r["source"]})
     L += [f"References: {'; '.join(sources)}." if sources else "", ""]
     unfinished = [r for r in rows if r["status"] != "ok"]

@@ -27,14 +27,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import re
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from openfoam_case import (FV_SCHEMES, FV_SOLUTION, centres, control_dict, geometric_ratio,  # noqa: E402
+                           header, laminar_fluid, load_forces, period_coefficients, richardson_sentence,
+                           run_tool, vector_list)
+
+PROG = "openfoam_square_channel"
 
 LENGTH, WIDTH = 50.0, 8.0          # channel, in D
 SQUARE_X, SQUARE_Y = 12.5, 4.0     # the square's centre
@@ -45,21 +49,6 @@ SQUARE_X, SQUARE_Y = 12.5, 4.0     # the square's centre
 # = 0.1 D thick, gets twice the cells at a given N).
 FAMILIES = {"A": {"wall_cell": 1.0, "up": 40, "side": 30, "down": 110},
             "B": {"wall_cell": 0.5, "up": 50, "side": 38, "down": 138}}
-
-
-def geometric_ratio(length: float, first: float, n: int) -> float:
-    """Cell-to-cell ratio q with first (1 + q + ... + q^(n-1)) = length, by bisection."""
-    if abs(first * n - length) < 1e-12:
-        return 1.0
-    lo, hi = (1.0 + 1e-12, 2.0) if first * n < length else (1e-3, 1.0 - 1e-12)
-    for _ in range(200):
-        q = 0.5 * (lo + hi)
-        total = first * (q ** n - 1.0) / (q - 1.0)
-        if (total > length) == (q > 1.0):
-            hi = q
-        else:
-            lo = q
-    return 0.5 * (lo + hi)
 
 
 def block_mesh_dict(n_side_square: int, family: str = "A") -> str:
@@ -127,109 +116,9 @@ def block_mesh_dict(n_side_square: int, family: str = "A") -> str:
                 + patch("walls", "wall", [yface(i, 0) for i in range(3)] + [yface(i, 3) for i in range(3)])
                 + patch("square", "wall", [xface(1, 1), xface(2, 1), yface(1, 1), yface(1, 2)])
                 + patch("frontAndBack", "empty", front_back))
-    return (_header("dictionary", "blockMeshDict") + "scale 1;\n\nvertices\n(\n" + "\n".join(vertices)
+    return (header("dictionary", "blockMeshDict") + "scale 1;\n\nvertices\n(\n" + "\n".join(vertices)
             + "\n);\n\nblocks\n(\n" + "\n".join(blocks) + "\n);\n\nedges\n(\n);\n\nboundary\n(\n"
             + boundary + ");\n")
-
-
-def _header(cls: str, obj: str, location: str | None = None) -> str:
-    loc = f'    location "{location}";\n' if location else ""
-    return ("FoamFile\n{\n    version 2.0;\n    format ascii;\n"
-            f"    class {cls};\n{loc}    object {obj};\n}}\n\n")
-
-
-def control_dict(t_end: float, dt: float) -> str:
-    return _header("dictionary", "controlDict") + f"""application pimpleFoam;
-startFrom latestTime;
-startTime 0;
-stopAt endTime;
-endTime {t_end:g};
-deltaT {dt:g};
-writeControl runTime;
-writeInterval 10;
-purgeWrite 2;
-writeFormat ascii;
-writePrecision 8;
-timeFormat general;
-timePrecision 8;
-runTimeModifiable false;
-adjustTimeStep yes;
-maxCo 0.5;
-functions
-{{
-    forces
-    {{
-        type forces;
-        libs ("libforces.so");
-        writeControl timeStep;
-        writeInterval 1;
-        patches (square);
-        rho rhoInf;
-        rhoInf 1;
-        CofR ({SQUARE_X:g} {SQUARE_Y:g} 0);
-    }}
-}}
-"""
-
-
-FV_SCHEMES = _header("dictionary", "fvSchemes") + """ddtSchemes { default backward; }
-gradSchemes { default Gauss linear; }
-divSchemes
-{
-    default none;
-    div(phi,U) Gauss linearUpwind grad(U);
-    div((nuEff*dev2(T(grad(U))))) Gauss linear;
-}
-laplacianSchemes { default Gauss linear corrected; }
-interpolationSchemes { default linear; }
-snGradSchemes { default corrected; }
-"""
-
-FV_SOLUTION = _header("dictionary", "fvSolution") + """solvers
-{
-    p { solver GAMG; smoother GaussSeidel; tolerance 1e-6; relTol 0.01; }
-    pFinal { solver GAMG; smoother GaussSeidel; tolerance 1e-6; relTol 0; }
-    "(U|UFinal)" { solver smoothSolver; smoother symGaussSeidel; tolerance 1e-8; relTol 0; }
-}
-PIMPLE
-{
-    momentumPredictor yes;
-    nOuterCorrectors 1;
-    nCorrectors 2;
-    nNonOrthogonalCorrectors 0;
-    pRefCell 0;
-    pRefValue 0;
-}
-"""
-
-
-def _vector_list(values: np.ndarray) -> str:
-    return (f"nonuniform List<vector>\n{len(values)}\n(\n"
-            + "\n".join(f"({a:.8g} {b:.8g} 0)" for a, b in values) + "\n)\n")
-
-
-def _read_vectors(text: str) -> np.ndarray:
-    """The first `N ( (x y z) ... )` list in text."""
-    m = re.search(r"(\d+)\s*\(\s*(\(.*?\))\s*\)\s*;", text, re.S)
-    if m is None:
-        raise ValueError("no vector list found")
-    rows = re.findall(r"\(([^()]*)\)", m.group(2))
-    out = np.array([[float(x) for x in r.split()] for r in rows])
-    if len(out) != int(m.group(1)):
-        raise ValueError("vector list length mismatch")
-    return out
-
-
-def _centres(case: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Cell centres and inlet face centres, from postProcess -func writeCellCentres."""
-    _run(["postProcess", "-func", "writeCellCentres", "-time", "0"], case, "writeCellCentres.log")
-    text = (case / "0" / "C").read_text()
-    cells = _read_vectors(text[text.index("internalField"):text.index("boundaryField")])
-    inlet_block = text[text.index("inlet", text.index("boundaryField")):]
-    inlet = _read_vectors(inlet_block[inlet_block.index("value"):])
-    for name in ("C", "Cx", "Cy", "Cz", "V"):
-        (case / "0" / name).unlink(missing_ok=True)
-    return cells, inlet
 
 
 def poiseuille(y: np.ndarray) -> np.ndarray:
@@ -244,29 +133,20 @@ def write_fields(case: Path, cells: np.ndarray, inlet: np.ndarray) -> None:
     inside = ((np.abs(cells[:, 0] - SQUARE_X) < 0.5) & (np.abs(cells[:, 1] - SQUARE_Y) < 0.5))
     assert not inside.any()
     inlet_u = np.column_stack([poiseuille(inlet[:, 1]), 0 * inlet[:, 1]])
-    (case / "0" / "U").write_text(_header("volVectorField", "U", "0") + "dimensions [0 1 -1 0 0 0 0];\n"
-                                  + "internalField " + _vector_list(np.column_stack([u, v])) + ";\n"
+    (case / "0" / "U").write_text(header("volVectorField", "U", "0") + "dimensions [0 1 -1 0 0 0 0];\n"
+                                  + "internalField " + vector_list(np.column_stack([u, v])) + ";\n"
                                   + "boundaryField\n{\n"
-                                  + "    inlet { type fixedValue; value " + _vector_list(inlet_u) + "; }\n"
+                                  + "    inlet { type fixedValue; value " + vector_list(inlet_u) + "; }\n"
                                   + "    outlet { type inletOutlet; inletValue uniform (0 0 0); "
                                     "value uniform (1 0 0); }\n"
                                   + "    walls { type noSlip; }\n    square { type noSlip; }\n"
                                   + "    frontAndBack { type empty; }\n}\n")
-    (case / "0" / "p").write_text(_header("volScalarField", "p", "0") + "dimensions [0 2 -2 0 0 0 0];\n"
+    (case / "0" / "p").write_text(header("volScalarField", "p", "0") + "dimensions [0 2 -2 0 0 0 0];\n"
                                   "internalField uniform 0;\nboundaryField\n{\n"
                                   "    inlet { type zeroGradient; }\n"
                                   "    outlet { type fixedValue; value uniform 0; }\n"
                                   "    walls { type zeroGradient; }\n    square { type zeroGradient; }\n"
                                   "    frontAndBack { type empty; }\n}\n")
-
-
-def _run(cmd: list[str], case: Path, log: str) -> None:
-    # Debian's openfoam finds its etc/ through WM_PROJECT_DIR (its etc/bashrc sets it)
-    env = {"WM_PROJECT_DIR": "/usr/share/openfoam", **os.environ}
-    with open(case / log, "w") as out:
-        rc = subprocess.call(cmd + ["-case", str(case)], stdout=out, stderr=subprocess.STDOUT, env=env)
-    if rc != 0:
-        raise SystemExit(f"openfoam_square_channel: {cmd[0]} failed (exit {rc}); see {case / log}")
 
 
 def run(case: Path, n: int, re_: float, t_end: float, family: str = "A") -> None:
@@ -276,66 +156,24 @@ def run(case: Path, n: int, re_: float, t_end: float, family: str = "A") -> None
     for d in ("system", "constant", "0"):
         (case / d).mkdir(parents=True, exist_ok=True)
     (case / "system" / "blockMeshDict").write_text(block_mesh_dict(n, family))
-    (case / "system" / "controlDict").write_text(control_dict(t_end, 0.2 * FAMILIES[family]["wall_cell"] / n))
+    (case / "system" / "controlDict").write_text(control_dict(
+        t_end, 0.2 * FAMILIES[family]["wall_cell"] / n, {"forces": ("square", (SQUARE_X, SQUARE_Y))}))
     (case / "system" / "fvSchemes").write_text(FV_SCHEMES)
     (case / "system" / "fvSolution").write_text(FV_SOLUTION)
-    (case / "constant" / "transportProperties").write_text(
-        _header("dictionary", "transportProperties") + f"transportModel Newtonian;\nnu {1.0 / re_:.10g};\n")
-    (case / "constant" / "turbulenceProperties").write_text(
-        _header("dictionary", "turbulenceProperties") + "simulationType laminar;\n")
+    laminar_fluid(case, 1.0 / re_)
     (case / "case.json").write_text(json.dumps({"cells_per_side": n, "family": family, "re": re_,
                                                 "t_end": t_end}))
     if fresh:
-        _run(["blockMesh"], case, "blockMesh.log")
-        _run(["checkMesh"], case, "checkMesh.log")
-        write_fields(case, *_centres(case))
-    _run(["pimpleFoam"], case, "pimpleFoam.log")
-
-
-def load_forces(case: Path) -> dict:
-    """time, F_x, F_y, and F_x's pressure and viscous parts, from every restart's force.dat."""
-    rows = []
-    for path in sorted((case / "postProcessing" / "forces").glob("*/force*.dat"),
-                       key=lambda p: float(p.parent.name)):
-        for line in path.read_text().splitlines():
-            if line.startswith("#") or not line.strip():
-                continue
-            nums = [float(x) for x in re.findall(r"[-+0-9.eE]+", line)]
-            # time (total x y z) (pressure x y z) (viscous x y z)
-            rows.append([nums[0], nums[1], nums[2], nums[4], nums[7]])
-    a = np.array(rows)
-    _, keep = np.unique(a[:, 0], return_index=True)   # a restart repeats its first time
-    a = a[keep]
-    return {"t": a[:, 0], "fx": a[:, 1], "fy": a[:, 2], "fx_p": a[:, 3], "fx_v": a[:, 4]}
+        run_tool(["blockMesh"], case, "blockMesh.log", PROG)
+        run_tool(["checkMesh"], case, "checkMesh.log", PROG)
+        write_fields(case, *centres(case, PROG))
+    run_tool(["pimpleFoam"], case, "pimpleFoam.log", PROG)
 
 
 def coefficients(case: Path, start: float) -> dict:
     """Means over whole lift periods after start (F over 1/2 rho U_max^2 D with rho = U_max = D = 1)."""
-    f = load_forces(case)
-    t, cl = f["t"], 2.0 * f["fy"]
-    sel = t >= start
-    ts, cls = t[sel], cl[sel] - np.mean(cl[sel])
-    ups = np.nonzero((cls[:-1] < 0) & (cls[1:] >= 0))[0]
-    if len(ups) < 3:
-        return {"case": str(case), **json.loads((case / "case.json").read_text()),
-                "status": f"fewer than three lift periods after t = {start:g}"}
-    # the up-crossing times, interpolated
-    tc = ts[ups] - cls[ups] * (ts[ups + 1] - ts[ups]) / (cls[ups + 1] - cls[ups])
-    periods = np.diff(tc)
-    w = (t >= tc[0]) & (t <= tc[-1])
-    dt = np.gradient(t[w])
-
-    def mean(x):
-        return float(np.sum(x[w] * dt) / np.sum(dt))
-
-    half = len(tc) // 2
-    st_first, st_second = 1.0 / np.mean(np.diff(tc[: half + 1])), 1.0 / np.mean(np.diff(tc[half:]))
     return {"case": str(case), **json.loads((case / "case.json").read_text()),
-            "cd": 2.0 * mean(f["fx"]), "cd_pressure": 2.0 * mean(f["fx_p"]),
-            "cd_viscous": 2.0 * mean(f["fx_v"]),
-            "cl_amplitude": 0.5 * float(np.max(cl[w]) - np.min(cl[w])), "cl_mean": mean(cl),
-            "st": float(1.0 / np.mean(periods)), "st_halves": [float(st_first), float(st_second)],
-            "periods": int(len(periods)), "window": [float(tc[0]), float(tc[-1])]}
+            **period_coefficients(load_forces(case), start, force_scale=2.0, time_scale=1.0)}
 
 
 def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> int:
@@ -365,10 +203,7 @@ def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> 
         for key in ("cd", "cd_pressure", "st", "cl_amplitude"):
             rich = richardson([r[key] for r in done], (n[1] / n[0], n[2] / n[1]))
             extrapolated[key] = rich
-            value = "none" if rich["extrapolated"] is None else f"{rich['extrapolated']:.4f}"
-            order = "none" if rich["order"] is None else f"{rich['order']:.2f}"
-            print(f"\nRichardson over {n[0]}, {n[1]}, {n[2]} cells per side, {key}: extrapolated {value}, "
-                  f"observed order {order}" + (f" ({rich['note']})" if rich["note"] else "") + ".")
+            print("\n" + richardson_sentence(rich, n, "cells per side", key))
     if json_out is not None:
         json_out.write_text(json.dumps({"levels": rows, "richardson": extrapolated, "from": start}, indent=1))
     return 0

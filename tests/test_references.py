@@ -62,3 +62,27 @@ def test_the_square_in_breuers_channel_is_judged_against_the_grid_solution_on_th
     assert ref["errors"]["cd"] == pytest.approx(0.03) and ref["errors"]["st"] == pytest.approx(0.0, abs=1e-12)
     for other in ({"re": "100"}, {"body.angle": "30"}, {"body.shape": "circle"}):
         assert reference_for(load_scene("assets/scenes/square_cylinder_channel.toml", other)) is None
+
+
+def test_the_body_scenes_channels_are_judged_against_their_own_grid_solutions():
+    """The spinning cylinder's scene (alpha = 1) and the tandem pair's get the OpenFOAM solution of
+    their own channel (free-slip walls 16 D apart); a spin without one, a moved body, another Re
+    or a second body in the paper's channel get none."""
+    from taichi_sph_apps.references import ROTATING_CHANNEL_RE100, TANDEM_CHANNEL_RE100
+    spinning = load_scene("assets/scenes/rotating_cylinder_re100.toml")
+    grid = ROTATING_CHANNEL_RE100[1.0]
+    ref = compare_with_reference(spinning, {"cd": 1.04 * grid["cd"], "cl_mean": grid["cl_mean"], "st": None})
+    assert "alpha = 1" in ref["name"] and "OpenFOAM" in ref["source"]
+    assert ref["errors"]["cd"] == pytest.approx(0.04) and ref["errors"]["cl_mean"] == 0.0
+    assert ref["errors"]["st"] is None
+    tandem = load_scene("assets/scenes/tandem_cylinders_re100.toml")
+    ref = compare_with_reference(tandem, {"cd": 0.95 * TANDEM_CHANNEL_RE100["cd"]})
+    assert "tandem" in ref["name"] and ref["errors"]["cd"] == pytest.approx(-0.05)
+    for scene in (load_scene("assets/scenes/rotating_cylinder_re100.toml", {"body.spin": "0.7"}),
+                  load_scene("assets/scenes/rotating_cylinder_re100.toml", {"body.center_x": "1.75"}),
+                  load_scene("assets/scenes/rotating_cylinder_re100.toml", {"re": "80"}),
+                  load_scene("assets/scenes/tandem_cylinders_re100.toml", {"body[2].center_x": "2.5"}),
+                  load_scene(None, {"re": "100", "domain.side_walls": "free_slip", "body[2].shape": "circle",
+                                    "body[2].diameter": "0.25", "body[2].center_x": "3.5",
+                                    "body[2].center_y": "1.25"})):
+        assert reference_for(scene) is None

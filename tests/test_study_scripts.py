@@ -12,6 +12,7 @@ from taichi_sph.scene import load_scene
 from taichi_sph.state import FLUID, WALL
 
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+SCENES = Path(__file__).resolve().parents[1] / "assets" / "scenes"
 
 
 def _script(name: str):
@@ -152,6 +153,18 @@ def test_the_openfoam_square_channel_mesh_family_refines_every_block_alike():
         of.block_mesh_dict(15, "B")
 
 
+def _write_force_dat(folder: Path, t, fx, fy, pressure_share: float = 0.8) -> None:
+    """A force.dat in OpenFOAM v1912's layout: time, then the total, pressure and viscous force
+    vectors (the pressure part ``pressure_share`` of the total)."""
+    folder.mkdir(parents=True)
+    p, v = pressure_share, 1.0 - pressure_share
+    lines = ["# Force", "# Time\t(total_x total_y total_z)\t(pressure_x pressure_y pressure_z)\t"
+             "(viscous_x viscous_y viscous_z)"]
+    lines += [f"{a:.6f}\t({x:.8e} {y:.8e} 0)\t({p * x:.8e} {p * y:.8e} 0)\t({v * x:.8e} {v * y:.8e} 0)"
+              for a, x, y in zip(t, fx, fy)]
+    (folder / "force.dat").write_text("\n".join(lines) + "\n")
+
+
 def test_the_openfoam_square_channel_coefficients_come_from_whole_lift_periods(tmp_path):
     """coefficients(): a force history with F_x = 0.7 + 0.01 sin(2 w t) and F_y = 0.3 sin(w t) at
     St 0.14 (D = U = rho = 1) gives C_D 1.4, C_L amplitude 0.6 and St 0.14, from the periods
@@ -161,14 +174,7 @@ def test_the_openfoam_square_channel_coefficients_come_from_whole_lift_periods(t
     for start, (t0, t1) in {"0": (0.0, 60.0), "60": (60.0, 120.0)}.items():
         t = np.arange(t0, t1 + 1e-9, 0.01)
         fx, fy = 0.7 + 0.01 * np.sin(2 * w * t), 0.3 * np.sin(w * t + 0.3)
-        folder = tmp_path / "postProcessing" / "forces" / start
-        folder.mkdir(parents=True)
-        # OpenFOAM v1912's layout: time, then the total, pressure and viscous force vectors
-        lines = ["# Force", "# Time\t(total_x total_y total_z)\t(pressure_x pressure_y pressure_z)\t"
-                 "(viscous_x viscous_y viscous_z)"]
-        lines += [f"{a:.6f}\t({x:.8e} {y:.8e} 0)\t({0.8 * x:.8e} {0.8 * y:.8e} 0)\t"
-                  f"({0.2 * x:.8e} {0.2 * y:.8e} 0)" for a, x, y in zip(t, fx, fy)]
-        (folder / "force.dat").write_text("\n".join(lines) + "\n")
+        _write_force_dat(tmp_path / "postProcessing" / "forces" / start, t, fx, fy)
     (tmp_path / "case.json").write_text(json.dumps({"cells_per_side": 20, "re": 100.0, "t_end": 120.0}))
     c = of.coefficients(tmp_path, start=30.0)
     assert c["cd"] == pytest.approx(1.4, rel=1e-3)
@@ -178,3 +184,92 @@ def test_the_openfoam_square_channel_coefficients_come_from_whole_lift_periods(t
     assert c["st"] == pytest.approx(0.14, rel=1e-4)
     assert c["window"][0] >= 30.0 and c["periods"] >= 10
     assert "three lift periods after t = 119" in of.coefficients(tmp_path, start=119.0)["status"]
+
+
+def test_the_openfoam_cylinders_case_is_the_scene_s_channel_and_refuses_what_it_cannot_mesh():
+    """scripts/openfoam_cylinders.py: the tandem and rotating scenes' channel, bodies and spin
+    (omega = 2 U alpha / D, counter-clockwise) come from the scene; a square body, a parabolic
+    inflow, bodies off one line or a box that leaves the channel are refused with CaseError."""
+    of = _script("openfoam_cylinders")
+    tandem = of.channel_from_scene(load_scene(SCENES / "tandem_cylinders_re100.toml"))
+    assert [b["name"] for b in tandem["bodies"]] == ["upstream", "downstream"]
+    assert tandem["walls"] == "free_slip" and (tandem["length"], tandem["width"]) == (6.0, 4.0)
+    assert tandem["nu"] == pytest.approx(1.0 * 0.25 / 100.0)
+    spinning = of.channel_from_scene(load_scene(SCENES / "rotating_cylinder_re100.toml", {"body.spin": 1.5}))
+    assert spinning["bodies"][0]["omega"] == pytest.approx(2 * 1.0 * 1.5 / 0.25)
+    with pytest.raises(of.CaseError, match="only circles"):
+        square = load_scene(SCENES / "square_cylinder_channel.toml", {"inflow.profile": "uniform"})
+        of.channel_from_scene(square)
+    with pytest.raises(of.CaseError, match="uniform inflow"):
+        of.channel_from_scene(load_scene(SCENES / "square_cylinder_channel.toml"))
+    with pytest.raises(of.CaseError, match="one centre y"):
+        of.channel_from_scene(load_scene(SCENES / "tandem_cylinders_re100.toml", {"body[2].center_y": 2.5}))
+    with pytest.raises(of.CaseError, match="does not fit"):
+        of.block_mesh_dict({**tandem, "width": 1.0, "yc": 0.3}, 96)
+    with pytest.raises(of.CaseError, match="multiple of 4"):
+        of.block_mesh_dict(tandem, 98)
+
+
+def test_the_openfoam_cylinders_mesh_refines_every_block_alike():
+    """Two touching O-grid boxes (the tandem's 3 D spacing) in a 3 x 4 layout of rectangles: 4
+    blocks and 8 arcs per cylinder, each cylinder its own wall patch of 4 faces, and doubling N
+    doubles every count and keeps every grading (4x the cells)."""
+    of = _script("openfoam_cylinders")
+    channel = of.channel_from_scene(load_scene(SCENES / "tandem_cylinders_re100.toml"))
+
+    def parse(text):
+        blocks = re.findall(r"hex \([\d ]+\) \((\d+) (\d+) 1\) simpleGrading \(([\d.e+-]+) ([\d.e+-]+) 1\)",
+                            text)
+        return (sum(int(a) * int(b) for a, b, _, _ in blocks), sorted((g1, g2) for _, _, g1, g2 in blocks),
+                len(blocks))
+
+    text = of.block_mesh_dict(channel, 96)
+    cells, gradings, blocks = parse(text)
+    # columns: upstream, box, box, downstream; rows: below, the boxes', above -> 12 - 2 + 2 * 4
+    assert blocks == 12 - 2 + 8 and text.count("    arc ") == 16
+    for name in ("upstream", "downstream"):
+        faces = re.search(name + r"\s*\{\s*type wall;\s*faces\s*\(([^;]*)\);", text).group(1)
+        assert len(re.findall(r"\(\d+ \d+ \d+ \d+\)", faces)) == 4
+    cells2, gradings2, _ = parse(of.block_mesh_dict(channel, 192))
+    assert cells2 == 4 * cells and gradings2 == gradings
+    # the radial grading reaches the first cell 0.96 D / N at the wall and fills b - r = D exactly
+    e_r = max(float(g1) for g1, g2 in gradings if g2 == "1")
+    n_r = int(re.search(r"\((\d+) 24 1\) simpleGrading \(" + re.escape(f"{e_r:.8g}"), text).group(1))
+    q = e_r ** (1 / (n_r - 1))
+    first = 0.96 * 0.25 / 96
+    assert first * (q ** n_r - 1) / (q - 1) == pytest.approx(0.25, rel=1e-6)
+
+
+def test_the_openfoam_cylinders_coefficients_are_per_body(tmp_path):
+    """coefficients(): each body's own force history on U and D (rho = 1, unit depth): a shedding
+    body's C_D, mean C_L, C_L amplitude and St over whole periods; a body whose lift does not
+    oscillate gets its plain means and no St."""
+    of = _script("openfoam_cylinders")
+    d, u = 0.25, 1.0
+    q = 0.5 * u ** 2 * d
+    f = 0.16 * u / d
+    t = np.arange(0.0, 40.0, 0.002)
+    folder = tmp_path / "postProcessing"
+    _write_force_dat(folder / "forces_upstream" / "0", t, 1.1 * q + 0 * t, -0.05 * q + 0 * t)
+    _write_force_dat(folder / "forces_downstream" / "0", t, q * (0.1 + 0.02 * np.sin(4 * np.pi * f * t)),
+                     q * (0.3 + 0.4 * np.sin(2 * np.pi * f * t)), pressure_share=0.6)
+    bodies = [{"name": "upstream", "x": 1.5}, {"name": "downstream", "x": 2.25}]
+    channel = {"u": u, "d": d, "yc": 2.0, "bodies": bodies}
+    (tmp_path / "case.json").write_text(json.dumps({"cells_around": 96, "channel": channel}))
+    c = of.coefficients(tmp_path, start=22.5)
+    up, down = c["bodies"]["upstream"], c["bodies"]["downstream"]
+    assert up["cd"] == pytest.approx(1.1) and up["cl_mean"] == pytest.approx(-0.05) and up["st"] is None
+    assert down["cd"] == pytest.approx(0.1, rel=1e-3)
+    assert down["cd_pressure"] == pytest.approx(0.06, rel=1e-3)
+    assert down["cl_mean"] == pytest.approx(0.3, abs=2e-3)
+    assert down["cl_amplitude"] == pytest.approx(0.4, rel=1e-3)
+    assert down["st"] == pytest.approx(0.16, rel=1e-4) and down["window"][0] >= 22.5
+
+
+def test_body_face_forces_gives_each_particle_the_side_it_faces():
+    """scripts/body_face_forces.py: points beside a 2 x 1 box in its frame go to the side whose
+    scaled distance is largest (front -x, top +y, rear +x, bottom -y)."""
+    faces = _script("body_face_forces")
+    local = np.array([[-1.2, 0.1], [0.3, 0.6], [1.1, -0.4], [0.0, -0.7], [-0.9, 0.55]])
+    assert faces.side_of(local, 1.0, 0.5).tolist() == [0, 1, 2, 3, 1]
+    assert [faces.SIDES[s] for s in faces.side_of(local, 1.0, 0.5)][:4] == ["front", "top", "rear", "bottom"]

@@ -252,15 +252,24 @@ def test_a_long_rung_run_on_its_own_is_added_to_the_stored_report(report, tmp_pa
 
 
 def test_the_bodies_section_compares_each_body_case_with_its_reference(tmp_path):
-    """Section 7: the rotating cylinder against Stojkovic's table, the heaving one against its
-    forcing (lock-in), each with pass or miss; a case without a run is listed as missing."""
+    """Section 7: the rotating cylinder against the grid solution of its channel (and, in a
+    line below, Stojkovic's unbounded table), the heaving one against its forcing (lock-in), the
+    tandem pair with the St of the cylinder that sheds, each with pass or miss; a case without a
+    run is listed as missing."""
     cases = [c for c in build_cases() if c.group == "bodies"]
     by_name = {c.name: c for c in cases}
-    stojkovic = ref.ROTATING_RE100[1.0]
+    grid, stojkovic = ref.ROTATING_CHANNEL_RE100[1.0], ref.ROTATING_RE100[1.0]
+    tandem = ref.TANDEM_CHANNEL_RE100
     results = {
-        "body_rotating_a1": _summary(by_name["body_rotating_a1"], cd=stojkovic["cd"] * 1.2,
-                                     cl_mean=stojkovic["cl_mean"] * 0.98, st=stojkovic["st"] * 1.01,
+        "body_rotating_a1": _summary(by_name["body_rotating_a1"], cd=grid["cd"] * 1.2,
+                                     cl_mean=grid["cl_mean"] * 0.98, st=grid["st"] * 1.01,
                                      wall_time_s=100.0),
+        "body_rotating_a1.5": _summary(by_name["body_rotating_a1.5"], cd=1.0, cl_mean=-3.9, st=0.17,
+                                       wall_time_s=100.0),
+        "body_tandem": _summary(by_name["body_tandem"], cd=tandem["cd"], cl_mean=0.0, st=None,
+                                bodies=[{"name": "upstream", "cd": tandem["cd"], "cl_mean": 0.0, "st": None},
+                                        {"name": "downstream", "cd": 0.05, "cl_mean": 0.0,
+                                         "st": 1.1 * tandem["st"]}], wall_time_s=100.0),
         "body_oscillating": _summary(by_name["body_oscillating"], cd=1.45, cl_mean=0.0, st=0.1490,
                                      heave_st=0.1485, st_source="vortex lift (...)", wall_time_s=100.0),
     }
@@ -270,10 +279,16 @@ def test_the_bodies_section_compares_each_body_case_with_its_reference(tmp_path)
     assert spin["err_cd"] == pytest.approx(0.2) and spin["pass_cd"] is False
     assert spin["pass_cl_mean"] is True and spin["pass_st"] is True
     assert rows["body_oscillating"]["err_st"] == pytest.approx(0.1490 / 0.1485 - 1)
-    assert rows["body_tandem"]["status"] == "missing" and rows["body_tandem"]["err_cd"] is None
+    assert spin["published"]["cd"] == pytest.approx(grid["cd"] * 1.2 / stojkovic["cd"] - 1)
+    assert rows["body_rotating_a1.5"]["err_cd"] == pytest.approx(1.0 / ref.ROTATING_RE100[1.5]["cd"] - 1)
+    pair = rows["body_tandem"]
+    assert pair["err_cd"] == pytest.approx(0.0) and pair["err_st"] == pytest.approx(0.1)
+    assert not pair["pass_st"]
     text = render_report(data, "test machine", "test", False, [])
     section = text.split("## 7. Bodies")[1]
     assert "+20.0 % miss" in section and "Stojkovic" in section and "`body_square`: missing" in section
+    assert "body_rotating_a1 against Stojkovic" in section
+    assert "St from the downstream cylinder's lift" in section
 
 
 def test_report_command_refuses_a_folder_without_results_in_one_line(tmp_path):

@@ -1,0 +1,120 @@
+"""Where on a body its drag comes from: the time-mean pressure and viscous force on each side of
+one body (front, top, rear, bottom), from the force every fluid particle exerts on the body's
+particles (the `body_force_i` the force sum adds up), summed by side and averaged over the steps
+after --from.
+
+    python scripts/body_face_forces.py SCENE.toml --from 25 [--set KEY=VALUE ...] [--every 20]
+                                       [--json FILE]
+
+A fluid particle belongs to the side it faces: the side of the body's axis-aligned box (the
+body frame's, for a rotated body) whose outward direction is nearest to the particle's direction
+from the body's centre, scaled by the box's half-extents (for a square, the nearest face; for a
+circle, the quarter around the axis). The four sides' sums add up to the body's force history
+(the script prints both). Coefficients on the scene's U and D, as taichi-sph reports them.
+
+Why: on a no-slip wall the viscous normal stress 2 mu du_n/dn vanishes (du_n/dn = -du_t/dt = 0
+there, by continuity), so a continuum's viscous drag on a square comes from its top and bottom
+faces only; a viscous x-force on the front or rear face is the scheme's, not the flow's.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+SIDES = ("front", "top", "rear", "bottom")
+
+
+def side_of(local: np.ndarray, half_x: float, half_y: float) -> np.ndarray:
+    """0 front (-x), 1 top (+y), 2 rear (+x), 3 bottom (-y) of points in the body frame, by the
+    larger of |x| / half_x and |y| / half_y."""
+    along_x = np.abs(local[:, 0]) / half_x >= np.abs(local[:, 1]) / half_y
+    return np.where(along_x, np.where(local[:, 0] < 0, 0, 2), np.where(local[:, 1] > 0, 1, 3))
+
+
+class FaceSums:
+    """The running per-side sums of one body's pressure and viscous force (x, y)."""
+
+    def __init__(self, body, body_index: int, start: float, scale: float):
+        from taichi_sph.shapes import body_shape
+        self.shape = body_shape(body)
+        self.half = np.max(np.abs(self.shape.to_local(self.shape.outline())), axis=0)
+        self.k, self.start, self.scale = body_index, start, scale
+        self.sums = np.zeros((4, 4))   # side x (p_x, p_y, v_x, v_y)
+        self.total = np.zeros(4)
+        self.samples = 0
+
+    def add(self, sim) -> None:
+        if sim.time < self.start:
+            return
+        from taichi_sph.scheme_base import FORCE_PARTS
+        from taichi_sph.state import FLUID
+        n = sim.particle_count
+        x = sim.state.p.x.to_numpy()[:n]
+        kind = sim.state.p.kind.to_numpy()[:n]
+        force = sim.scheme.body_force_i.to_numpy()[:n, FORCE_PARTS * self.k:FORCE_PARTS * self.k + 4]
+        fluid = (kind == FLUID) & np.any(force != 0.0, axis=1)
+        side = side_of(self.shape.to_local(x[fluid]), self.half[0], self.half[1])
+        for s in range(4):
+            self.sums[s] += force[fluid][side == s].sum(axis=0)
+        self.total += force[fluid].sum(axis=0)
+        self.samples += 1
+
+    def table(self) -> dict:
+        if not self.samples:
+            return {"status": f"no step after t = {self.start:g}"}
+        mean = self.sums / self.samples * self.scale
+        out = {side: {"cd_pressure": mean[s, 0], "cl_pressure": mean[s, 1], "cd_viscous": mean[s, 2],
+                      "cl_viscous": mean[s, 3]} for s, side in enumerate(SIDES)}
+        total = self.total / self.samples * self.scale
+        out["all"] = {"cd_pressure": total[0], "cl_pressure": total[1], "cd_viscous": total[2],
+                      "cl_viscous": total[3]}
+        out["samples"] = self.samples
+        return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scene", type=Path)
+    parser.add_argument("--from", dest="start", type=float, required=True, help="start of the average [s]")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--every", type=int, default=20, help="sample every this many steps")
+    parser.add_argument("--body", type=int, default=0, help="which body (0 the first)")
+    parser.add_argument("--arch", default="cpu")
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args(argv)
+    import taichi_sph
+    from taichi_sph.scene import SceneError, parse_overrides
+    try:
+        scene = taichi_sph.load_scene(args.scene, parse_overrides(args.overrides))
+    except (SceneError, OSError) as exc:
+        parser.error(str(exc))
+    if not 0 <= args.body < len(scene.bodies):
+        parser.error(f"--body {args.body}: the scene has {len(scene.bodies)} bodies")
+    taichi_sph.init(args.arch)
+    # on the chosen body's own diameter, as the run's per-body coefficients are
+    scale = 1.0 / (0.5 * scene.fluid.rho0 * scene.u_ref ** 2 * scene.bodies[args.body].diameter)
+    sums = FaceSums(scene.bodies[args.body], args.body, args.start, scale)
+    summary = taichi_sph.run(scene, callback=sums.add, every=args.every)
+    table = sums.table()
+    print(f"{scene.name}: per side of body {scene.body_names[args.body]}, t >= {args.start:g} s, "
+          f"{table.get('samples', 0)} samples; run C_D {summary.get('cd')}, pressure "
+          f"{summary.get('cd_pressure')}, viscous {summary.get('cd_viscous')}\n")
+    print("| side | C_D pressure | C_D viscous | C_L pressure | C_L viscous |\n|---|---|---|---|---|")
+    for side in SIDES + ("all",):
+        if side in table:
+            r = table[side]
+            print(f"| {side} | {r['cd_pressure']:.4f} | {r['cd_viscous']:.4f} | {r['cl_pressure']:.4f} | "
+                  f"{r['cl_viscous']:.4f} |")
+    if args.json is not None:
+        run = {k: summary.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st", "status")}
+        args.json.write_text(json.dumps({"scene": str(args.scene), "overrides": args.overrides,
+                                         "from": args.start, "sides": table, "run": run}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

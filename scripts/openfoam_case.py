@@ -1,0 +1,234 @@
+"""What the project's OpenFOAM reference scripts share (scripts/openfoam_square_channel.py,
+scripts/openfoam_cylinders.py): the dictionaries' header, the solver settings, running a tool,
+reading cell centres and force histories, and the coefficients over whole lift periods.
+
+The solver settings are those of the free-slip channel reference in ../shared/reference and of
+the square cylinder's: pimpleFoam with PISO (two pressure correctors), second order in space
+(linear, linearUpwind for convection) and time (backward), the step adjusted to a Courant number
+of 0.5. Every case is one cell thick (z from 0 to 1, empty front and back), so a patch's force is
+per unit depth.
+"""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+FOAM_DIR = "/usr/share/openfoam"   # Debian's openfoam finds its etc/ through WM_PROJECT_DIR
+
+
+def header(cls: str, obj: str, location: str | None = None) -> str:
+    loc = f'    location "{location}";\n' if location else ""
+    return ("FoamFile\n{\n    version 2.0;\n    format ascii;\n"
+            f"    class {cls};\n{loc}    object {obj};\n}}\n\n")
+
+
+def geometric_ratio(length: float, first: float, n: int) -> float:
+    """Cell-to-cell ratio q with first (1 + q + ... + q^(n-1)) = length, by bisection."""
+    if abs(first * n - length) < 1e-12:
+        return 1.0
+    lo, hi = (1.0 + 1e-12, 2.0) if first * n < length else (1e-3, 1.0 - 1e-12)
+    for _ in range(200):
+        q = 0.5 * (lo + hi)
+        total = first * (q ** n - 1.0) / (q - 1.0)
+        if (total > length) == (q > 1.0):
+            hi = q
+        else:
+            lo = q
+    return 0.5 * (lo + hi)
+
+
+def control_dict(t_end: float, dt: float, forces: dict[str, tuple[str, tuple[float, float]]],
+                 write_interval: float = 10.0) -> str:
+    """pimpleFoam to t_end from dt, the step adjusted to Courant 0.5, and one `forces` function
+    object per entry of ``forces`` (function name -> (patch, centre of rotation)), written every
+    step."""
+    functions = "".join(f"""    {name}
+    {{
+        type forces;
+        libs ("libforces.so");
+        writeControl timeStep;
+        writeInterval 1;
+        patches ({patch});
+        rho rhoInf;
+        rhoInf 1;
+        CofR ({x:g} {y:g} 0);
+    }}
+""" for name, (patch, (x, y)) in forces.items())
+    return header("dictionary", "controlDict") + f"""application pimpleFoam;
+startFrom latestTime;
+startTime 0;
+stopAt endTime;
+endTime {t_end:g};
+deltaT {dt:g};
+writeControl runTime;
+writeInterval {write_interval:g};
+purgeWrite 2;
+writeFormat ascii;
+writePrecision 8;
+timeFormat general;
+timePrecision 8;
+runTimeModifiable false;
+adjustTimeStep yes;
+maxCo 0.5;
+functions
+{{
+{functions}}}
+"""
+
+
+FV_SCHEMES = header("dictionary", "fvSchemes") + """ddtSchemes { default backward; }
+gradSchemes { default Gauss linear; }
+divSchemes
+{
+    default none;
+    div(phi,U) Gauss linearUpwind grad(U);
+    div((nuEff*dev2(T(grad(U))))) Gauss linear;
+}
+laplacianSchemes { default Gauss linear corrected; }
+interpolationSchemes { default linear; }
+snGradSchemes { default corrected; }
+"""
+
+FV_SOLUTION = header("dictionary", "fvSolution") + """solvers
+{
+    p { solver GAMG; smoother GaussSeidel; tolerance 1e-6; relTol 0.01; }
+    pFinal { solver GAMG; smoother GaussSeidel; tolerance 1e-6; relTol 0; }
+    "(U|UFinal)" { solver smoothSolver; smoother symGaussSeidel; tolerance 1e-8; relTol 0; }
+}
+PIMPLE
+{
+    momentumPredictor yes;
+    nOuterCorrectors 1;
+    nCorrectors 2;
+    nNonOrthogonalCorrectors 0;
+    pRefCell 0;
+    pRefValue 0;
+}
+"""
+
+
+def laminar_fluid(case: Path, nu: float) -> None:
+    """constant/: a Newtonian fluid of kinematic viscosity nu, laminar."""
+    (case / "constant").mkdir(parents=True, exist_ok=True)
+    (case / "constant" / "transportProperties").write_text(
+        header("dictionary", "transportProperties") + f"transportModel Newtonian;\nnu {nu:.10g};\n")
+    (case / "constant" / "turbulenceProperties").write_text(
+        header("dictionary", "turbulenceProperties") + "simulationType laminar;\n")
+
+
+def vector_list(values: np.ndarray) -> str:
+    return (f"nonuniform List<vector>\n{len(values)}\n(\n"
+            + "\n".join(f"({a:.8g} {b:.8g} 0)" for a, b in values) + "\n)\n")
+
+
+def read_vectors(text: str) -> np.ndarray:
+    """The first `N ( (x y z) ... )` list in text."""
+    m = re.search(r"(\d+)\s*\(\s*(\(.*?\))\s*\)\s*;", text, re.S)
+    if m is None:
+        raise ValueError("no vector list found")
+    rows = re.findall(r"\(([^()]*)\)", m.group(2))
+    out = np.array([[float(x) for x in r.split()] for r in rows])
+    if len(out) != int(m.group(1)):
+        raise ValueError("vector list length mismatch")
+    return out
+
+
+def run_tool(cmd: list[str], case: Path, log: str, prog: str) -> None:
+    """Run an OpenFOAM tool on case, its output in case/log; a failure exits with one line."""
+    env = {"WM_PROJECT_DIR": FOAM_DIR, **os.environ}
+    with open(case / log, "w") as out:
+        rc = subprocess.call(cmd + ["-case", str(case)], stdout=out, stderr=subprocess.STDOUT, env=env)
+    if rc != 0:
+        raise SystemExit(f"{prog}: {cmd[0]} failed (exit {rc}); see {case / log}")
+
+
+def centres(case: Path, prog: str) -> tuple[np.ndarray, np.ndarray]:
+    """Cell centres and inlet face centres, from postProcess -func writeCellCentres."""
+    run_tool(["postProcess", "-func", "writeCellCentres", "-time", "0"], case, "writeCellCentres.log", prog)
+    text = (case / "0" / "C").read_text()
+    cells = read_vectors(text[text.index("internalField"):text.index("boundaryField")])
+    inlet_block = text[text.index("inlet", text.index("boundaryField")):]
+    inlet = read_vectors(inlet_block[inlet_block.index("value"):])
+    for name in ("C", "Cx", "Cy", "Cz", "V"):
+        (case / "0" / name).unlink(missing_ok=True)
+    return cells, inlet
+
+
+def load_forces(case: Path, function: str = "forces") -> dict:
+    """time, F_x, F_y, and F_x's pressure and viscous parts, from every restart's force.dat of
+    the `forces` function object named ``function``."""
+    rows = []
+    for path in sorted((case / "postProcessing" / function).glob("*/force*.dat"),
+                       key=lambda p: float(p.parent.name)):
+        for line in path.read_text().splitlines():
+            if line.startswith("#") or not line.strip():
+                continue
+            nums = [float(x) for x in re.findall(r"[-+0-9.eE]+", line)]
+            # time (total x y z) (pressure x y z) (viscous x y z)
+            rows.append([nums[0], nums[1], nums[2], nums[4], nums[7]])
+    if not rows:
+        raise ValueError(f"no force history in {case / 'postProcessing' / function}")
+    a = np.array(rows)
+    _, keep = np.unique(a[:, 0], return_index=True)   # a restart repeats its first time
+    a = a[keep]
+    return {"t": a[:, 0], "fx": a[:, 1], "fy": a[:, 2], "fx_p": a[:, 3], "fx_v": a[:, 4]}
+
+
+def period_coefficients(forces: dict, start: float, force_scale: float, time_scale: float) -> dict:
+    """Mean C_D (and its pressure and viscous parts), mean C_L, the C_L amplitude (half peak to
+    peak) and St, over the whole lift periods after ``start``; C = force_scale F, St =
+    time_scale / period (force_scale = 1 / (1/2 rho U^2 D depth), time_scale = D / U). The periods
+    run between the lift's interpolated up-crossings of its mean; St's halves are the first and
+    second half of them (a drifting St shows as two different numbers). A dict with a `status`
+    instead when fewer than three up-crossings follow ``start``."""
+    t, cl = forces["t"], force_scale * forces["fy"]
+    sel = t >= start
+    ts, cls = t[sel], cl[sel] - np.mean(cl[sel])
+    ups = np.nonzero((cls[:-1] < 0) & (cls[1:] >= 0))[0]
+    if len(ups) < 3:
+        return {"status": f"fewer than three lift periods after t = {start:g}"}
+    tc = ts[ups] - cls[ups] * (ts[ups + 1] - ts[ups]) / (cls[ups + 1] - cls[ups])
+    periods = np.diff(tc)
+    w = (t >= tc[0]) & (t <= tc[-1])
+    dt = np.gradient(t[w])
+
+    def mean(x):
+        return float(np.sum(x[w] * dt) / np.sum(dt))
+
+    half = len(tc) // 2
+    st_first = time_scale / np.mean(np.diff(tc[: half + 1]))
+    st_second = time_scale / np.mean(np.diff(tc[half:]))
+    return {"cd": force_scale * mean(forces["fx"]), "cd_pressure": force_scale * mean(forces["fx_p"]),
+            "cd_viscous": force_scale * mean(forces["fx_v"]),
+            "cl_amplitude": 0.5 * float(np.max(cl[w]) - np.min(cl[w])), "cl_mean": mean(cl),
+            "st": float(time_scale / np.mean(periods)), "st_halves": [float(st_first), float(st_second)],
+            "periods": int(len(periods)), "window": [float(tc[0]), float(tc[-1])]}
+
+
+def steady_coefficients(forces: dict, start: float, force_scale: float) -> dict:
+    """Mean C_D (and parts) and C_L after ``start``, for a wake that does not shed."""
+    t = forces["t"]
+    w = t >= start
+    if np.count_nonzero(w) < 2:
+        return {"status": f"no force samples after t = {start:g}"}
+    dt = np.gradient(t[w])
+
+    def mean(x):
+        return float(np.sum(x[w] * dt) / np.sum(dt))
+
+    return {"cd": force_scale * mean(forces["fx"]), "cd_pressure": force_scale * mean(forces["fx_p"]),
+            "cd_viscous": force_scale * mean(forces["fx_v"]), "cl_mean": force_scale * mean(forces["fy"]),
+            "cl_amplitude": 0.5 * force_scale * float(np.ptp(forces["fy"][w])),
+            "window": [float(t[w][0]), float(t[w][-1])]}
+
+
+def richardson_sentence(rich: dict, levels: list, unit: str, key: str) -> str:
+    """One line for a Richardson result of `taichi_sph_apps.analytic.richardson` over three levels."""
+    value = "none" if rich["extrapolated"] is None else f"{rich['extrapolated']:.4f}"
+    order = "none" if rich["order"] is None else f"{rich['order']:.2f}"
+    return (f"Richardson over {levels[0]}, {levels[1]}, {levels[2]} {unit}, {key}: extrapolated {value}, "
+            f"observed order {order}" + (f" ({rich['note']})" if rich["note"] else "") + ".")
