@@ -461,7 +461,8 @@ def format_report(summary: dict) -> str:
         for key, (low, high) in ref["values"].items():
             shown = f"{low:.4g}" if low == high else f"{low:.4g}-{high:.4g}"
             err = ref["errors"].get(key)
-            parts.append(f"{names.get(key, key)} {shown} "
+            band = ref.get("compared_as", {}).get(key) == "cl_amplitude_band"
+            parts.append(f"{names.get(key, key)}{' (shedding band)' if band else ''} {shown} "
                          f"(error {'n/a' if err is None else f'{100 * err:+.1f} %'})")
         lines.append(f"reference   {ref['name']}: " + ", ".join(parts))
     files = summary.get("particle_output")

@@ -164,16 +164,27 @@ def reference_for(scene) -> dict | None:
     return None
 
 
+# The run's quantity each reference quantity is compared with, where it is not the same name: a
+# reference's C_L amplitude is that of a clean shedding lift, so the run's is taken inside the
+# shedding band (taichi_sph.diagnostics.band_amplitude), without the particle noise above it that
+# the raw half peak-to-peak carries (on the square at D/dp 10: raw +59 %, band -27 % against the
+# grid's 0.434). A run without a band amplitude is compared on its raw one.
+COMPARED_AS = {"cl_amplitude": "cl_amplitude_band"}
+
+
 def compare_with_reference(scene, summary: dict) -> dict | None:
-    """The matching reference with the run's error against it, per quantity (None: not comparable)."""
+    """The matching reference with the run's error against it, per quantity (None: not comparable),
+    and under ``compared_as`` the run's quantity each was compared with (:data:`COMPARED_AS`)."""
     ref = reference_for(scene)
     if ref is None:
         return None
-    errors = {}
+    errors, compared_as = {}, {}
     for key, (low, high) in ref["values"].items():
-        value = summary.get(key)
+        own = COMPARED_AS.get(key)
+        compared_as[key] = own if own is not None and summary.get(own) is not None else key
+        value = summary.get(compared_as[key])
         errors[key] = None if value is None or low == 0 else _range_error(value, low, high)
-    return {**ref, "errors": errors}
+    return {**ref, "errors": errors, "compared_as": compared_as}
 
 # The body scenes' own channels (free-slip side walls 16 D apart, uniform inflow, Re 100): the
 # spinning cylinder (assets/scenes/rotating_cylinder_re100.toml, 5 m x 4 m, D = 0.25 m at

@@ -37,6 +37,8 @@ def main(out: Path) -> int:
                      "cd_pressure": s["cd_pressure"], "cd_viscous": s["cd_viscous"], "st": s.get("st"),
                      "cl_amplitude": s["cl_amplitude"], "cl_amplitude_band": s.get("cl_amplitude_band"),
                      "errors": (s.get("compared_with") or {}).get("errors", {}),
+                     "cl_compared_as": ((s.get("compared_with") or {}).get("compared_as") or {}).get(
+                         "cl_amplitude", "cl_amplitude"),
                      "max_mach": stab.get("max_mach"), "max_density_error": stab.get("max_density_error"),
                      "wall_time_s": run_wall_time(s)[0], "particles": s["particles"],
                      "device": s.get("device"), "not_compared": _why_not_compared(s)})
@@ -55,7 +57,7 @@ def main(out: Path) -> int:
               f"{pct(e.get('cd'), r)} | "
               f"{r['cd_pressure']:.4f} | {r['cd_viscous']:.4f} | {num(r['st'], '.4f')} | "
               f"{pct(e.get('st'), r)} | "
-              f"{r['cl_amplitude']:.3f} | {pct(e.get('cl_amplitude'), r)} | {num(r['max_mach'], '.3f')} | "
+              f"{r[r['cl_compared_as']]:.3f} | {pct(e.get('cl_amplitude'), r)} | {num(r['max_mach'], '.3f')} | "
               f"{num(r['max_density_error'], '.4f')} | {r['wall_time_s']:.0f} |")
     for r in rows:
         if r["not_compared"]:

@@ -86,3 +86,28 @@ def test_the_body_scenes_channels_are_judged_against_their_own_grid_solutions():
                                     "body[2].diameter": "0.25", "body[2].center_x": "3.5",
                                     "body[2].center_y": "1.25"})):
         assert reference_for(scene) is None
+
+
+def test_the_lift_amplitude_is_compared_inside_the_shedding_band_where_the_run_has_one():
+    """A reference's C_L amplitude is a clean shedding lift's: the run's band amplitude is compared
+    with it (the raw half peak-to-peak carries the particle noise), the raw one only when the run
+    has no band amplitude, and the printed line says which."""
+    from taichi_sph_apps.headless import format_report
+    from taichi_sph_apps.references import SQUARE_CHANNEL_RE100
+    scene = load_scene("assets/scenes/square_cylinder_channel.toml")
+    grid = SQUARE_CHANNEL_RE100["cl_amplitude"]
+    ref = compare_with_reference(scene, {"cd": None, "st": None, "cl_amplitude": 1.6 * grid,
+                                         "cl_amplitude_band": 0.7 * grid})
+    assert ref["errors"]["cl_amplitude"] == pytest.approx(-0.3)
+    assert ref["compared_as"]["cl_amplitude"] == "cl_amplitude_band"
+    raw = compare_with_reference(scene, {"cd": None, "st": None, "cl_amplitude": 1.6 * grid,
+                                         "cl_amplitude_band": None})
+    assert raw["errors"]["cl_amplitude"] == pytest.approx(0.6) and raw["compared_as"]["cl_amplitude"] == "cl_amplitude"
+    summary = {"status": "ok", "reason": None, "cd": 3.2, "cd_pressure": 2.7, "cd_viscous": 0.5,
+               "average_from_s": 25.0, "average_to_s": 40.0, "cl_mean": 0.0, "cl_rms": 0.3,
+               "cl_amplitude": 1.6 * grid, "cl_amplitude_band": 0.7 * grid, "st": None, "bodies": [],
+               "particle_counts": {"fluid": 1, "wall": 0, "body": 0, "inflow": 0, "outflow": 0},
+               "particles": 1, "steps": 1, "dt_s": 1e-3, "sim_time_s": 1e-3, "wall_time_s": 1.0,
+               "particle_steps_per_second": 1.0, "device": None, "arch": "x64", "compared_with": ref}
+    line = next(s for s in format_report(summary).splitlines() if s.startswith("reference"))
+    assert "C_L amplitude (shedding band)" in line and "-30.0 %" in line
