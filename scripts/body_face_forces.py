@@ -4,7 +4,7 @@ particles (the `body_force_i` the force sum adds up), summed by side and average
 after --from.
 
     python scripts/body_face_forces.py SCENE.toml --from 25 [--set KEY=VALUE ...] [--every 20]
-                                       [--json FILE]
+                                       [--json FILE] [--out RUN_FOLDER]
 
 A fluid particle belongs to the side it faces: the side of the body's axis-aligned box (the
 body frame's, for a rotated body) whose outward direction is nearest to the particle's direction
@@ -85,6 +85,8 @@ def main(argv=None) -> int:
     parser.add_argument("--body", type=int, default=0, help="which body (0 the first)")
     parser.add_argument("--arch", default="cpu")
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--out", type=Path, default=None,
+                        help="also write the run's summary.json, forces.csv and final state here")
     args = parser.parse_args(argv)
     import taichi_sph
     from taichi_sph.scene import SceneError, parse_overrides
@@ -98,7 +100,7 @@ def main(argv=None) -> int:
     # on the chosen body's own diameter, as the run's per-body coefficients are
     scale = 1.0 / (0.5 * scene.fluid.rho0 * scene.u_ref ** 2 * scene.bodies[args.body].diameter)
     sums = FaceSums(scene.bodies[args.body], args.body, args.start, scale)
-    summary = taichi_sph.run(scene, callback=sums.add, every=args.every)
+    summary = taichi_sph.run(scene, callback=sums.add, every=args.every, out=args.out)
     table = sums.table()
     print(f"{scene.name}: per side of body {scene.body_names[args.body]}, t >= {args.start:g} s, "
           f"{table.get('samples', 0)} samples; run C_D {summary.get('cd')}, pressure "
