@@ -57,7 +57,8 @@ def main(out: Path) -> int:
               f"{pct(e.get('cd'), r)} | "
               f"{r['cd_pressure']:.4f} | {r['cd_viscous']:.4f} | {num(r['st'], '.4f')} | "
               f"{pct(e.get('st'), r)} | "
-              f"{r[r['cl_compared_as']]:.3f} | {pct(e.get('cl_amplitude'), r)} | {num(r['max_mach'], '.3f')} | "
+              f"{r[r['cl_compared_as']]:.3f} | {pct(e.get('cl_amplitude'), r)} | "
+              f"{num(r['max_mach'], '.3f')} | "
               f"{num(r['max_density_error'], '.4f')} | {r['wall_time_s']:.0f} |")
     for r in rows:
         if r["not_compared"]:

@@ -232,3 +232,21 @@ def richardson_sentence(rich: dict, levels: list, unit: str, key: str) -> str:
     order = "none" if rich["order"] is None else f"{rich['order']:.2f}"
     return (f"Richardson over {levels[0]}, {levels[1]}, {levels[2]} {unit}, {key}: extrapolated {value}, "
             f"observed order {order}" + (f" ({rich['note']})" if rich["note"] else "") + ".")
+
+
+def richardson_levels(values: dict[str, list], levels: list, unit: str, prefix: str = "") -> dict:
+    """Richardson extrapolation (`taichi_sph_apps.analytic.richardson`) of each quantity's values on
+    three levels (coarse to fine, counted in ``unit``), each printed as a sentence; by quantity."""
+    from taichi_sph_apps.analytic import richardson
+    out = {}
+    for key, per_level in values.items():
+        out[key] = richardson(per_level, (levels[1] / levels[0], levels[2] / levels[1]))
+        print(prefix + richardson_sentence(out[key], levels, unit, key))
+    return out
+
+
+def write_levels_json(path: Path | None, rows: list, extrapolated: dict, start: float) -> None:
+    """The levels' coefficients and their Richardson extrapolation, as `summarise --json` stores them."""
+    import json
+    if path is not None:
+        path.write_text(json.dumps({"levels": rows, "richardson": extrapolated, "from": start}, indent=1))

@@ -41,8 +41,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from openfoam_case import (FV_SCHEMES, FV_SOLUTION, centres, control_dict, geometric_ratio,  # noqa: E402
-                           header, laminar_fluid, load_forces, period_coefficients, richardson_sentence,
-                           run_tool, steady_coefficients, vector_list)
+                           header, laminar_fluid, load_forces, period_coefficients, richardson_levels,
+                           run_tool, steady_coefficients, vector_list, write_levels_json)
 
 PROG = "openfoam_cylinders"
 BASE_N = 96                 # cells around a circle in the base mesh
@@ -300,7 +300,6 @@ def coefficients(case: Path, start: float) -> dict:
 
 def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> int:
     """A Markdown table per body over the levels, and Richardson over the finest three."""
-    from taichi_sph_apps.analytic import richardson
     missing = [str(c) for c in cases if not (c / "case.json").is_file()]
     if missing:
         print(f"{PROG}: error: not a case folder: {', '.join(missing)}", file=sys.stderr)
@@ -328,15 +327,11 @@ def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> 
         if len(rows) >= 3:
             finest = rows[-3:]
             n = [r["cells_around"] for r in finest]
-            extrapolated[name] = {}
-            for key in ("cd", "cd_pressure", "cl_mean", "st", "cl_amplitude"):
-                values = [r["bodies"][name].get(key) for r in finest]
-                rich = richardson(values, (n[1] / n[0], n[2] / n[1]))
-                extrapolated[name][key] = rich
-                print(richardson_sentence(rich, n, "cells around", key))
+            keys = ("cd", "cd_pressure", "cl_mean", "st", "cl_amplitude")
+            per_level = {k: [r["bodies"][name].get(k) for r in finest] for k in keys}
+            extrapolated[name] = richardson_levels(per_level, n, "cells around")
             print()
-    if json_out is not None:
-        json_out.write_text(json.dumps({"levels": rows, "richardson": extrapolated, "from": start}, indent=1))
+    write_levels_json(json_out, rows, extrapolated, start)
     return 0
 
 

@@ -35,8 +35,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from openfoam_case import (FV_SCHEMES, FV_SOLUTION, centres, control_dict, geometric_ratio,  # noqa: E402
-                           header, laminar_fluid, load_forces, period_coefficients, richardson_sentence,
-                           run_tool, vector_list)
+                           header, laminar_fluid, load_forces, period_coefficients, richardson_levels,
+                           run_tool, vector_list, write_levels_json)
 
 PROG = "openfoam_square_channel"
 
@@ -179,7 +179,6 @@ def coefficients(case: Path, start: float) -> dict:
 def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> int:
     """A Markdown table of the levels (coefficients on U_max, and C_D and St on the mean inflow
     speed, U_max * 2/3, as taichi-sph reports them), and Richardson over the finest three."""
-    from taichi_sph_apps.analytic import richardson
     missing = [str(c) for c in cases if not (c / "case.json").is_file()]
     if missing:
         print(f"openfoam_square_channel: error: not a case folder: {', '.join(missing)}", file=sys.stderr)
@@ -200,12 +199,10 @@ def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> 
     extrapolated = {}
     if len(done) == 3:
         n = [r["cells_per_side"] for r in done]
-        for key in ("cd", "cd_pressure", "st", "cl_amplitude"):
-            rich = richardson([r[key] for r in done], (n[1] / n[0], n[2] / n[1]))
-            extrapolated[key] = rich
-            print("\n" + richardson_sentence(rich, n, "cells per side", key))
-    if json_out is not None:
-        json_out.write_text(json.dumps({"levels": rows, "richardson": extrapolated, "from": start}, indent=1))
+        keys = ("cd", "cd_pressure", "st", "cl_amplitude")
+        extrapolated = richardson_levels({k: [r[k] for r in done] for k in keys}, n, "cells per side",
+                                         prefix="\n")
+    write_levels_json(json_out, rows, extrapolated, start)
     return 0
 
 

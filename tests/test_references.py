@@ -102,7 +102,8 @@ def test_the_lift_amplitude_is_compared_inside_the_shedding_band_where_the_run_h
     assert ref["compared_as"]["cl_amplitude"] == "cl_amplitude_band"
     raw = compare_with_reference(scene, {"cd": None, "st": None, "cl_amplitude": 1.6 * grid,
                                          "cl_amplitude_band": None})
-    assert raw["errors"]["cl_amplitude"] == pytest.approx(0.6) and raw["compared_as"]["cl_amplitude"] == "cl_amplitude"
+    assert raw["errors"]["cl_amplitude"] == pytest.approx(0.6)
+    assert raw["compared_as"]["cl_amplitude"] == "cl_amplitude"
     summary = {"status": "ok", "reason": None, "cd": 3.2, "cd_pressure": 2.7, "cd_viscous": 0.5,
                "average_from_s": 25.0, "average_to_s": 40.0, "cl_mean": 0.0, "cl_rms": 0.3,
                "cl_amplitude": 1.6 * grid, "cl_amplitude_band": 0.7 * grid, "st": None, "bodies": [],

@@ -273,3 +273,19 @@ def test_body_face_forces_gives_each_particle_the_side_it_faces():
     local = np.array([[-1.2, 0.1], [0.3, 0.6], [1.1, -0.4], [0.0, -0.7], [-0.9, 0.55]])
     assert faces.side_of(local, 1.0, 0.5).tolist() == [0, 1, 2, 3, 1]
     assert [faces.SIDES[s] for s in faces.side_of(local, 1.0, 0.5)][:4] == ["front", "top", "rear", "bottom"]
+
+
+def test_the_grid_scripts_extrapolate_three_levels_and_store_them(tmp_path, capsys):
+    """scripts/openfoam_case.py: richardson_levels recovers the limit and order of an exactly
+    second-order sequence on 64, 96 and 144 cells, prints one sentence per quantity, and
+    write_levels_json stores levels and extrapolations together."""
+    case = _script("openfoam_case")
+    levels = [64, 96, 144]
+    rich = case.richardson_levels({"cd": [1.2 + 30.0 / n ** 2 for n in levels]}, levels, "cells around")
+    assert rich["cd"]["extrapolated"] == pytest.approx(1.2, rel=1e-9)
+    assert rich["cd"]["order"] == pytest.approx(2.0, rel=1e-6)
+    assert "Richardson over 64, 96, 144 cells around, cd: extrapolated 1.2000" in capsys.readouterr().out
+    out = tmp_path / "levels.json"
+    case.write_levels_json(out, [{"cells_around": 64}], rich, 22.5)
+    stored = json.loads(out.read_text())
+    assert stored["from"] == 22.5 and stored["richardson"]["cd"]["order"] == pytest.approx(2.0, rel=1e-6)
