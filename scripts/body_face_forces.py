@@ -1,10 +1,11 @@
 """Where on a body its drag comes from: the time-mean pressure and viscous force on each side of
 one body (front, top, rear, bottom), from the force every fluid particle exerts on the body's
 particles (the `body_force_i` the force sum adds up), summed by side and averaged over the steps
-after --from.
+after --from; and the top and bottom sides' parts in --bins bins along the body's x axis (where
+along a square's side its viscous drag comes from).
 
     python scripts/body_face_forces.py SCENE.toml --from 25 [--set KEY=VALUE ...] [--every 20]
-                                       [--json FILE] [--out RUN_FOLDER]
+                                       [--json FILE] [--out RUN_FOLDER] [--bins 10]
 
 A fluid particle belongs to the side it faces: the side of the body's axis-aligned box (the
 body frame's, for a rotated body) whose outward direction is nearest to the particle's direction
@@ -35,16 +36,23 @@ def side_of(local: np.ndarray, half_x: float, half_y: float) -> np.ndarray:
     return np.where(along_x, np.where(local[:, 0] < 0, 0, 2), np.where(local[:, 1] > 0, 1, 3))
 
 
+def bin_along(x: np.ndarray, half: float, bins: int) -> np.ndarray:
+    """The bin (0 .. bins - 1) of each body-frame x in [-half, half], the ends taking what lies beyond."""
+    return np.clip(((x + half) / (2.0 * half) * bins).astype(int), 0, bins - 1)
+
+
 class FaceSums:
     """The running per-side sums of one body's pressure and viscous force (x, y)."""
 
-    def __init__(self, body, body_index: int, start: float, scale: float):
+    def __init__(self, body, body_index: int, start: float, scale: float, bins: int = 10):
         from taichi_sph.shapes import body_shape
         self.shape = body_shape(body)
         self.half = np.max(np.abs(self.shape.to_local(self.shape.outline())), axis=0)
         self.k, self.start, self.scale = body_index, start, scale
         self.sums = np.zeros((4, 4))   # side x (p_x, p_y, v_x, v_y)
         self.total = np.zeros(4)
+        self.bins = bins
+        self.along = np.zeros((2, bins, 4))   # top, bottom x bin along the body's x axis x force
         self.samples = 0
 
     def add(self, sim) -> None:
@@ -58,8 +66,13 @@ class FaceSums:
         force = sim.scheme.body_force_i.to_numpy()[:n, FORCE_PARTS * self.k:FORCE_PARTS * self.k + 4]
         fluid = (kind == FLUID) & np.any(force != 0.0, axis=1)
         side = side_of(self.shape.to_local(x[fluid]), self.half[0], self.half[1])
+        local = self.shape.to_local(x[fluid])
         for s in range(4):
             self.sums[s] += force[fluid][side == s].sum(axis=0)
+        for row, s in enumerate((1, 3)):   # top and bottom, binned by their particles' x
+            on = side == s
+            b = bin_along(local[on, 0], self.half[0], self.bins)
+            np.add.at(self.along[row], b, force[fluid][on])
         self.total += force[fluid].sum(axis=0)
         self.samples += 1
 
@@ -72,6 +85,12 @@ class FaceSums:
         total = self.total / self.samples * self.scale
         out["all"] = {"cd_pressure": total[0], "cl_pressure": total[1], "cd_viscous": total[2],
                       "cl_viscous": total[3]}
+        along = self.along / self.samples * self.scale
+        edges = np.linspace(-1.0, 1.0, self.bins + 1)
+        out["along"] = {"x_over_side": list(0.5 * edges), "note": "bins of the body-frame x over its "
+                        "side (-0.5 the front corner, 0.5 the rear); particles beyond go to the end bins",
+                        **{side: {"cd_viscous": list(along[row, :, 2]), "cd_pressure": list(along[row, :, 0])}
+                           for row, side in enumerate(("top", "bottom"))}}
         out["samples"] = self.samples
         return out
 
@@ -83,6 +102,7 @@ def main(argv=None) -> int:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--every", type=int, default=20, help="sample every this many steps")
     parser.add_argument("--body", type=int, default=0, help="which body (0 the first)")
+    parser.add_argument("--bins", type=int, default=10, help="bins along the top and bottom sides")
     parser.add_argument("--arch", default="cpu")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--out", type=Path, default=None,
@@ -99,7 +119,9 @@ def main(argv=None) -> int:
     taichi_sph.init(args.arch)
     # on the chosen body's own diameter, as the run's per-body coefficients are
     scale = 1.0 / (0.5 * scene.fluid.rho0 * scene.u_ref ** 2 * scene.bodies[args.body].diameter)
-    sums = FaceSums(scene.bodies[args.body], args.body, args.start, scale)
+    if args.bins < 1:
+        parser.error(f"--bins {args.bins}: needs at least 1")
+    sums = FaceSums(scene.bodies[args.body], args.body, args.start, scale, args.bins)
     summary = taichi_sph.run(scene, callback=sums.add, every=args.every, out=args.out)
     table = sums.table()
     print(f"{scene.name}: per side of body {scene.body_names[args.body]}, t >= {args.start:g} s, "
@@ -111,6 +133,12 @@ def main(argv=None) -> int:
             r = table[side]
             print(f"| {side} | {r['cd_pressure']:.4f} | {r['cd_viscous']:.4f} | {r['cl_pressure']:.4f} | "
                   f"{r['cl_viscous']:.4f} |")
+    if "along" in table:
+        a, e = table["along"], table["along"]["x_over_side"]
+        print("\n| x / side | top C_D viscous | bottom C_D viscous |\n|---|---|---|")
+        for k in range(args.bins):
+            print(f"| {e[k]:+.2f} to {e[k + 1]:+.2f} | {a['top']['cd_viscous'][k]:.4f} | "
+                  f"{a['bottom']['cd_viscous'][k]:.4f} |")
     if args.json is not None:
         run = {k: summary.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st", "status")}
         args.json.write_text(json.dumps({"scene": str(args.scene), "overrides": args.overrides,

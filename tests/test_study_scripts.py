@@ -289,3 +289,11 @@ def test_the_grid_scripts_extrapolate_three_levels_and_store_them(tmp_path, caps
     case.write_levels_json(out, [{"cells_around": 64}], rich, 22.5)
     stored = json.loads(out.read_text())
     assert stored["from"] == 22.5 and stored["richardson"]["cd"]["order"] == pytest.approx(2.0, rel=1e-6)
+
+
+def test_body_face_forces_bins_the_sides_along_the_body_axis():
+    """bin_along: body-frame x from the front corner (-half) to the rear one (+half) into equal
+    bins, what lies beyond the corners in the end bins."""
+    faces = _script("body_face_forces")
+    x = np.array([-0.7, -0.5, -0.26, 0.0, 0.24, 0.5, 0.9])
+    assert faces.bin_along(x, 0.5, 4).tolist() == [0, 0, 0, 2, 2, 3, 3]
