@@ -41,11 +41,33 @@ def geometric_ratio(length: float, first: float, n: int) -> float:
     return 0.5 * (lo + hi)
 
 
+def wall_shear_mean(patch: str, start: float) -> str:
+    """Function objects for `control_dict`'s ``extra``: the wall shear stress on ``patch`` every
+    step (OpenFOAM's wallShearStress, -(n . R_eff) with n out of the fluid) and its running time
+    mean from t = ``start`` (fieldAverage), written as wallShearStressMean at each write time."""
+    return f"""    wallShear
+    {{
+        type wallShearStress;
+        libs ("libfieldFunctionObjects.so");
+        patches ({patch});
+        writeControl writeTime;
+    }}
+    wallShearMean
+    {{
+        type fieldAverage;
+        libs ("libfieldFunctionObjects.so");
+        timeStart {start:g};
+        writeControl writeTime;
+        fields ( wallShearStress {{ mean on; prime2Mean off; base time; }} );
+    }}
+"""
+
+
 def control_dict(t_end: float, dt: float, forces: dict[str, tuple[str, tuple[float, float]]],
-                 write_interval: float = 10.0) -> str:
+                 write_interval: float = 10.0, extra: str = "") -> str:
     """pimpleFoam to t_end from dt, the step adjusted to Courant 0.5, and one `forces` function
     object per entry of ``forces`` (function name -> (patch, centre of rotation)), written every
-    step."""
+    step, then the function objects of ``extra`` (e.g. :func:`wall_shear_mean`)."""
     functions = "".join(f"""    {name}
     {{
         type forces;
@@ -76,7 +98,7 @@ adjustTimeStep yes;
 maxCo 0.5;
 functions
 {{
-{functions}}}
+{functions}{extra}}}
 """
 
 
@@ -156,6 +178,42 @@ def centres(case: Path, prog: str) -> tuple[np.ndarray, np.ndarray]:
     for name in ("C", "Cx", "Cy", "Cz", "V"):
         (case / "0" / name).unlink(missing_ok=True)
     return cells, inlet
+
+
+def patch_values(text: str, patch: str) -> np.ndarray:
+    """The value list of ``patch`` in the boundaryField of an ASCII field file's text."""
+    start = text.index("boundaryField")
+    block = text[text.index(patch, start):]
+    return read_vectors(block[block.index("value"):])
+
+
+def patch_face_centres(case: Path, time: str, patch: str, prog: str) -> np.ndarray:
+    """The face centres of ``patch`` (postProcess -func writeCellCentres at ``time``)."""
+    run_tool(["postProcess", "-func", "writeCellCentres", "-time", time], case, "writeCellCentres.log", prog)
+    centres_at = patch_values((case / time / "C").read_text(), patch)
+    for name in ("C", "Cx", "Cy", "Cz", "V"):
+        (case / time / name).unlink(missing_ok=True)
+    return centres_at
+
+
+def face_edges(start: float, centres_along: np.ndarray) -> np.ndarray:
+    """The edges of a straight row of faces from ``start``, from their sorted centres: each
+    centre is its face's midpoint, so e_(k+1) = 2 c_k - e_k (exact for any grading)."""
+    edges = [start]
+    for c in centres_along:
+        edges.append(2.0 * c - edges[-1])
+    return np.array(edges)
+
+
+def binned_integral(edges: np.ndarray, values: np.ndarray, bin_edges: np.ndarray) -> np.ndarray:
+    """The integral of a piecewise-constant ``values`` (one per face between ``edges``) over each
+    bin of ``bin_edges``, each face split by its overlap with the bins."""
+    out = np.zeros(len(bin_edges) - 1)
+    for k in range(len(values)):
+        lo, hi = edges[k], edges[k + 1]
+        overlap = np.clip(np.minimum(hi, bin_edges[1:]) - np.maximum(lo, bin_edges[:-1]), 0.0, None)
+        out += values[k] * overlap
+    return out
 
 
 def load_forces(case: Path, function: str = "forces") -> dict:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -35,8 +36,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from openfoam_case import (FV_SCHEMES, FV_SOLUTION, centres, control_dict, geometric_ratio,  # noqa: E402
-                           header, laminar_fluid, load_forces, period_coefficients, richardson_levels,
-                           run_tool, vector_list, write_levels_json)
+                           header, laminar_fluid, load_forces, patch_face_centres, patch_values,
+                           period_coefficients, richardson_levels, run_tool, vector_list, wall_shear_mean,
+                           write_levels_json, face_edges, binned_integral)
 
 PROG = "openfoam_square_channel"
 
@@ -149,7 +151,8 @@ def write_fields(case: Path, cells: np.ndarray, inlet: np.ndarray) -> None:
                                   "    frontAndBack { type empty; }\n}\n")
 
 
-def run(case: Path, n: int, re_: float, t_end: float, family: str = "A") -> None:
+def run(case: Path, n: int, re_: float, t_end: float, family: str = "A",
+        wall_shear_from: float | None = None) -> None:
     if shutil.which("pimpleFoam") is None:
         raise SystemExit("openfoam_square_channel: pimpleFoam not found (apt-get install openfoam)")
     fresh = not (case / "constant" / "polyMesh" / "owner").exists()
@@ -157,7 +160,8 @@ def run(case: Path, n: int, re_: float, t_end: float, family: str = "A") -> None
         (case / d).mkdir(parents=True, exist_ok=True)
     (case / "system" / "blockMeshDict").write_text(block_mesh_dict(n, family))
     (case / "system" / "controlDict").write_text(control_dict(
-        t_end, 0.2 * FAMILIES[family]["wall_cell"] / n, {"forces": ("square", (SQUARE_X, SQUARE_Y))}))
+        t_end, 0.2 * FAMILIES[family]["wall_cell"] / n, {"forces": ("square", (SQUARE_X, SQUARE_Y))},
+        extra="" if wall_shear_from is None else wall_shear_mean("square", wall_shear_from)))
     (case / "system" / "fvSchemes").write_text(FV_SCHEMES)
     (case / "system" / "fvSolution").write_text(FV_SOLUTION)
     laminar_fluid(case, 1.0 / re_)
@@ -206,6 +210,62 @@ def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> 
     return 0
 
 
+def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
+    """The time-mean viscous drag of each side of the square from the wall shear stress that
+    `run --wall-shear-from` averaged (the traction on the square is -wallShearStress), the top
+    and bottom sides' parts in ``bins`` bins from the front corner to the rear one, on U_max and
+    on the mean inflow speed (x 9/4) as body_face_forces.py gives them, and the sides' sum against
+    the forces function object's mean viscous drag over the same window."""
+    times = sorted((d for d in case.iterdir() if (d / "wallShearStressMean").is_file()),
+                   key=lambda d: float(d.name))
+    if not times:
+        print(f"{PROG}: error: no wallShearStressMean in {case} (run it with --wall-shear-from)",
+              file=sys.stderr)
+        return 2
+    latest = times[-1].name
+    tau = patch_values((times[-1] / "wallShearStressMean").read_text(), "square")
+    at = patch_face_centres(case, latest, "square", PROG)
+    control = (case / "system" / "controlDict").read_text()
+    start = float(re.search(r"timeStart\s+([-+0-9.eE]+)", control).group(1))
+    half, tol = 0.5, 1e-6
+    sides = {"front": (0, SQUARE_X - half, 1), "rear": (0, SQUARE_X + half, 1),
+             "top": (1, SQUARE_Y + half, 0), "bottom": (1, SQUARE_Y - half, 0)}
+    bin_edges = np.linspace(-half, half, bins + 1)
+    out = {"case": str(case), "time": float(latest), "from": start, "note": "C_D viscous on U_max, D"}
+    total = 0.0
+    for name, (axis, where, along) in sides.items():
+        on = np.abs(at[:, axis] - where) < tol
+        order = np.argsort(at[on, along])
+        centre = SQUARE_Y if along == 1 else SQUARE_X
+        positions = at[on, along][order] - centre
+        edges = face_edges(-half, positions)
+        if abs(edges[-1] - half) > 1e-6:
+            raise ValueError(f"the {name} side's faces do not tile it (last edge {edges[-1]:.6f})")
+        fx = -tau[on, 0][order] * 2.0   # traction -tau on the square, over 1/2 rho U_max^2 D (all 1)
+        side_cd = float(np.sum(fx * np.diff(edges)))
+        total += side_cd
+        out[name] = {"cd_viscous": side_cd, "cd_viscous_mean_u": side_cd * 9 / 4}
+        if name in ("top", "bottom"):
+            out[name]["along_mean_u"] = list(binned_integral(edges, fx, bin_edges) * 9 / 4)
+    forces = load_forces(case)
+    window = forces["t"] >= start
+    out["sides_sum"] = total
+    out["forces_function_object"] = float(2.0 * np.mean(forces["fx_v"][window]))
+    print(f"{case}: time-mean wall shear over t = {start:g}-{latest} D/U_max; viscous C_D on U_max "
+          f"(on the mean U)")
+    for name in sides:
+        print(f"  {name:6s} {out[name]['cd_viscous']:+.4f} ({out[name]['cd_viscous_mean_u']:+.4f})")
+    print(f"  sum    {total:+.4f}; the forces function object's mean over the window "
+          f"{out['forces_function_object']:+.4f}")
+    print("\n| x / side | top (mean U) | bottom (mean U) |\n|---|---|---|")
+    for k in range(bins):
+        print(f"| {bin_edges[k]:+.2f} to {bin_edges[k + 1]:+.2f} | {out['top']['along_mean_u'][k]:.4f} | "
+              f"{out['bottom']['along_mean_u'][k]:.4f} |")
+    if json_out is not None:
+        json_out.write_text(json.dumps(out, indent=1))
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -215,6 +275,12 @@ def main(argv=None) -> int:
     r.add_argument("--re", type=float, default=100.0)
     r.add_argument("--t-end", type=float, default=150.0)
     r.add_argument("--family", choices=sorted(FAMILIES), default="A", help="the mesh family (FAMILIES)")
+    r.add_argument("--wall-shear-from", type=float, default=None,
+                   help="also average the wall shear stress on the square from this time (for wall-shear)")
+    w = sub.add_parser("wall-shear")
+    w.add_argument("case", type=Path)
+    w.add_argument("--bins", type=int, default=10)
+    w.add_argument("--json", type=Path, default=None)
     s = sub.add_parser("summarise")
     s.add_argument("cases", type=Path, nargs="+")
     s.add_argument("--from", dest="start", type=float, default=90.0)
@@ -224,10 +290,18 @@ def main(argv=None) -> int:
         if args.cells_per_side < 4:
             parser.error("--cells-per-side must be at least 4")
         try:
-            run(args.out, args.cells_per_side, args.re, args.t_end, args.family)
+            run(args.out, args.cells_per_side, args.re, args.t_end, args.family, args.wall_shear_from)
         except ValueError as exc:
             parser.error(str(exc))
         return 0
+    if args.command == "wall-shear":
+        if args.bins < 1:
+            parser.error("--bins must be at least 1")
+        try:
+            return wall_shear(args.case, args.bins, args.json)
+        except (OSError, ValueError) as exc:
+            print(f"{PROG}: error: {exc}", file=sys.stderr)
+            return 2
     return summarise(args.cases, args.start, args.json)
 
 

@@ -297,3 +297,16 @@ def test_body_face_forces_bins_the_sides_along_the_body_axis():
     faces = _script("body_face_forces")
     x = np.array([-0.7, -0.5, -0.26, 0.0, 0.24, 0.5, 0.9])
     assert faces.bin_along(x, 0.5, 4).tolist() == [0, 0, 0, 2, 2, 3, 3]
+
+
+def test_a_graded_row_of_faces_is_rebuilt_from_its_centres_and_integrated_by_bin():
+    """openfoam_case.face_edges: the edges of geometrically graded faces from their midpoints;
+    binned_integral: a piecewise-constant traction integrated over bins that cut faces."""
+    case = _script("openfoam_case")
+    edges = -0.5 + np.cumsum([0.0, 0.05, 0.1, 0.2, 0.4, 0.25])
+    centres_along = 0.5 * (edges[1:] + edges[:-1])
+    assert case.face_edges(-0.5, centres_along) == pytest.approx(edges, abs=1e-12)
+    values = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
+    bins = case.binned_integral(edges, values, np.array([-0.5, 0.0, 0.5]))
+    assert bins.sum() == pytest.approx(np.sum(values * np.diff(edges)))
+    assert bins[0] == pytest.approx(0.05 * 1 + 0.1 * 2 + 0.2 * 3 + 0.15 * 4)
