@@ -57,21 +57,42 @@ def _device_or_skip():
     return device
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    """Both workers, side by side: {arch: folder}."""
+# The cases whose code paths another case already runs on both archs (the same scheme, boundary
+# kinds and sort), left to `-m slow` to keep the default suite near its 10 minutes: on llvmpipe a
+# case costs about 24 s (200 steps at 0.12 s). The default cases still cover both schemes, the
+# Monaghan-Kajtar and the dummy walls (constant and linear pressure), the inlet and outlet
+# buffers, a square body of each scheme, moving bodies, the periodic boxes and f32 sums.
+SLOW_CASES = {"quick_cylinder_paper",        # the paper scheme's inflow channel: paper_cylinder
+              "paper_cylinder_accurate",     # the accurate scheme's channel: quick_cylinder
+              "unbounded_cylinder",          # free-slip walls and the inflow: quick_cylinder
+              "poiseuille",                  # the paper scheme, periodic: taylor_green's box
+              "taylor_green"}                # the paper scheme, periodic: poiseuille_accurate's axes
+DEFAULT_CASES = sorted(set(CASES) - SLOW_CASES)
+
+
+def _run_workers(root: Path, names: list[str]) -> dict:
+    """Both workers over ``names``, side by side: {arch: folder}."""
     _device_or_skip()
-    root = tmp_path_factory.mktemp("backends")
     procs = {}
     for arch in ("cpu", OTHER):
         log = open(root / f"{arch}.log", "w")
-        procs[arch] = (subprocess.Popen([sys.executable, str(WORKER), arch, str(root / arch)], stdout=log,
-                                        stderr=subprocess.STDOUT), log)
+        procs[arch] = (subprocess.Popen([sys.executable, str(WORKER), arch, str(root / arch), *names],
+                                        stdout=log, stderr=subprocess.STDOUT), log)
     for arch, (proc, log) in procs.items():
         proc.wait(timeout=1200)
         log.close()
         assert proc.returncode == 0, f"{arch} worker failed:\n" + (root / f"{arch}.log").read_text()[-3000:]
     return {arch: root / arch for arch in procs}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    return _run_workers(tmp_path_factory.mktemp("backends"), DEFAULT_CASES)
+
+
+@pytest.fixture(scope="module")
+def slow_runs(tmp_path_factory):
+    return _run_workers(tmp_path_factory.mktemp("backends_slow"), sorted(SLOW_CASES))
 
 
 def match(xa, xb, period):
@@ -103,8 +124,22 @@ def test_blocked_scan_and_sum_match_numpy(runs, arch):
     assert data["sum"]["f32"] < 1e-5 and data["sum"]["f32/block64"] < 1e-6   # relative to sum |v|
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
+def test_every_case_is_run_by_the_default_or_the_slow_suite():
+    assert SLOW_CASES < set(CASES) and len(DEFAULT_CASES) >= 10
+
+
+@pytest.mark.parametrize("case", DEFAULT_CASES)
 def test_vulkan_matches_cpu(runs, case):
+    _compare(runs, case)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", sorted(SLOW_CASES))
+def test_vulkan_matches_cpu_in_the_slow_cases(slow_runs, case):
+    _compare(slow_runs, case)
+
+
+def _compare(runs: dict, case: str) -> None:
     a = np.load(runs["cpu"] / f"{case}.npz")
     b = np.load(runs[OTHER] / f"{case}.npz")
     assert int(a["steps"]) == int(b["steps"]) == 200
