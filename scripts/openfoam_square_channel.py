@@ -239,7 +239,7 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
         centre = SQUARE_Y if along == 1 else SQUARE_X
         positions = at[on, along][order] - centre
         edges = face_edges(-half, positions)
-        if abs(edges[-1] - half) > 1e-6:
+        if abs(edges[-1] - half) > 1e-4:   # the centres are written to 8 digits
             raise ValueError(f"the {name} side's faces do not tile it (last edge {edges[-1]:.6f})")
         fx = -tau[on, 0][order] * 2.0   # traction -tau on the square, over 1/2 rho U_max^2 D (all 1)
         side_cd = float(np.sum(fx * np.diff(edges)))
