@@ -1,8 +1,8 @@
 """Where on a body its drag comes from: the time-mean pressure and viscous force on each side of
 one body (front, top, rear, bottom), from the force every fluid particle exerts on the body's
 particles (the `body_force_i` the force sum adds up), summed by side and averaged over the steps
-after --from; and the top and bottom sides' parts in --bins bins along the body's x axis (where
-along a square's side its viscous drag comes from).
+after --from; and each side's parts in --bins bins along it (x for the top and bottom, y for the
+front and rear: where along a square's side its viscous drag comes from).
 
     python scripts/body_face_forces.py SCENE.toml --from 25 [--set KEY=VALUE ...] [--every 20]
                                        [--json FILE] [--out RUN_FOLDER] [--bins 10]
@@ -52,7 +52,8 @@ class FaceSums:
         self.sums = np.zeros((4, 4))   # side x (p_x, p_y, v_x, v_y)
         self.total = np.zeros(4)
         self.bins = bins
-        self.along = np.zeros((2, bins, 4))   # top, bottom x bin along the body's x axis x force
+        self.along = np.zeros((4, bins, 4))   # side x bin along it (x for top and bottom, y for
+                                              # front and rear) x force
         self.samples = 0
 
     def add(self, sim) -> None:
@@ -69,10 +70,11 @@ class FaceSums:
         local = self.shape.to_local(x[fluid])
         for s in range(4):
             self.sums[s] += force[fluid][side == s].sum(axis=0)
-        for row, s in enumerate((1, 3)):   # top and bottom, binned by their particles' x
+        for s in range(4):   # top and bottom binned by their particles' x, front and rear by y
             on = side == s
-            b = bin_along(local[on, 0], self.half[0], self.bins)
-            np.add.at(self.along[row], b, force[fluid][on])
+            axis = 0 if s in (1, 3) else 1
+            b = bin_along(local[on, axis], self.half[axis], self.bins)
+            np.add.at(self.along[s], b, force[fluid][on])
         self.total += force[fluid].sum(axis=0)
         self.samples += 1
 
@@ -87,10 +89,11 @@ class FaceSums:
                       "cl_viscous": total[3]}
         along = self.along / self.samples * self.scale
         edges = np.linspace(-1.0, 1.0, self.bins + 1)
-        out["along"] = {"x_over_side": list(0.5 * edges), "note": "bins of the body-frame x over its "
-                        "side (-0.5 the front corner, 0.5 the rear); particles beyond go to the end bins",
-                        **{side: {"cd_viscous": list(along[row, :, 2]), "cd_pressure": list(along[row, :, 0])}
-                           for row, side in enumerate(("top", "bottom"))}}
+        out["along"] = {"x_over_side": list(0.5 * edges), "note": "bins of the body-frame x (top, "
+                        "bottom: -0.5 the front corner) or y (front, rear: -0.5 the bottom corner) over "
+                        "the side; particles beyond go to the end bins",
+                        **{side: {"cd_viscous": list(along[s, :, 2]), "cd_pressure": list(along[s, :, 0])}
+                           for s, side in enumerate(SIDES)}}
         out["samples"] = self.samples
         return out
 
@@ -135,10 +138,11 @@ def main(argv=None) -> int:
                   f"{r['cl_viscous']:.4f} |")
     if "along" in table:
         a, e = table["along"], table["along"]["x_over_side"]
-        print("\n| x / side | top C_D viscous | bottom C_D viscous |\n|---|---|---|")
+        print("\n| x or y / side | top C_D viscous | bottom | front | rear |\n|---|---|---|---|---|")
         for k in range(args.bins):
-            print(f"| {e[k]:+.2f} to {e[k + 1]:+.2f} | {a['top']['cd_viscous'][k]:.4f} | "
-                  f"{a['bottom']['cd_viscous'][k]:.4f} |")
+            print(f"| {e[k]:+.2f} to {e[k + 1]:+.2f} | "
+                  + " | ".join(f"{a[n]['cd_viscous'][k]:.4f}" for n in ("top", "bottom", "front", "rear"))
+                  + " |")
     if args.json is not None:
         run = {k: summary.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st", "status")}
         args.json.write_text(json.dumps({"scene": str(args.scene), "overrides": args.overrides,

@@ -245,8 +245,7 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
         side_cd = float(np.sum(fx * np.diff(edges)))
         total += side_cd
         out[name] = {"cd_viscous": side_cd, "cd_viscous_mean_u": side_cd * 9 / 4}
-        if name in ("top", "bottom"):
-            out[name]["along_mean_u"] = list(binned_integral(edges, fx, bin_edges) * 9 / 4)
+        out[name]["along_mean_u"] = list(binned_integral(edges, fx, bin_edges) * 9 / 4)
     forces = load_forces(case)
     window = forces["t"] >= start
     out["sides_sum"] = total
@@ -257,10 +256,11 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
         print(f"  {name:6s} {out[name]['cd_viscous']:+.4f} ({out[name]['cd_viscous_mean_u']:+.4f})")
     print(f"  sum    {total:+.4f}; the forces function object's mean over the window "
           f"{out['forces_function_object']:+.4f}")
-    print("\n| x / side | top (mean U) | bottom (mean U) |\n|---|---|---|")
+    print("\n| x or y / side | top (mean U) | bottom (mean U) | front | rear |\n|---|---|---|---|---|")
     for k in range(bins):
-        print(f"| {bin_edges[k]:+.2f} to {bin_edges[k + 1]:+.2f} | {out['top']['along_mean_u'][k]:.4f} | "
-              f"{out['bottom']['along_mean_u'][k]:.4f} |")
+        print(f"| {bin_edges[k]:+.2f} to {bin_edges[k + 1]:+.2f} | "
+              + " | ".join(f"{out[n]['along_mean_u'][k]:.4f}" for n in ("top", "bottom", "front", "rear"))
+              + " |")
     if json_out is not None:
         json_out.write_text(json.dumps(out, indent=1))
     return 0
