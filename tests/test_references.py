@@ -75,6 +75,9 @@ def test_the_body_scenes_channels_are_judged_against_their_own_grid_solutions():
     assert "alpha = 1" in ref["name"] and "OpenFOAM" in ref["source"]
     assert ref["errors"]["cd"] == pytest.approx(0.04) and ref["errors"]["cl_mean"] == 0.0
     assert ref["errors"]["st"] is None
+    faster = load_scene("assets/scenes/rotating_cylinder_re100.toml", {"body.spin": "1.5"})
+    faster = compare_with_reference(faster, {"cd": ROTATING_CHANNEL_RE100[1.5]["cd"], "st": None})
+    assert "alpha = 1.5" in faster["name"] and faster["errors"]["cd"] == 0.0
     tandem = load_scene("assets/scenes/tandem_cylinders_re100.toml")
     ref = compare_with_reference(tandem, {"cd": 0.95 * TANDEM_CHANNEL_RE100["cd"]})
     assert "tandem" in ref["name"] and ref["errors"]["cd"] == pytest.approx(-0.05)
