@@ -280,7 +280,9 @@ def test_the_bodies_section_compares_each_body_case_with_its_reference(tmp_path)
     assert spin["pass_cl_mean"] is True and spin["pass_st"] is True
     assert rows["body_oscillating"]["err_st"] == pytest.approx(0.1490 / 0.1485 - 1)
     assert spin["published"]["cd"] == pytest.approx(grid["cd"] * 1.2 / stojkovic["cd"] - 1)
-    assert rows["body_rotating_a1.5"]["err_cd"] == pytest.approx(1.0 / ref.ROTATING_RE100[1.5]["cd"] - 1)
+    faster = rows["body_rotating_a1.5"]
+    assert faster["err_cd"] == pytest.approx(1.0 / ref.ROTATING_CHANNEL_RE100[1.5]["cd"] - 1)
+    assert faster["published"]["cd"] == pytest.approx(1.0 / ref.ROTATING_RE100[1.5]["cd"] - 1)
     pair = rows["body_tandem"]
     assert pair["err_cd"] == pytest.approx(0.0) and pair["err_st"] == pytest.approx(0.1)
     assert not pair["pass_st"]
