@@ -200,9 +200,10 @@ CYLINDERS_CHANNEL_SOURCE = ("OpenFOAM v1912 grid solution of the scene's own cha
                             "cells around (assets/references/cylinders_channel_openfoam/)")
 # the spinning cylinder at alpha = 1: Richardson at orders 2.14 (C_D), 2.57 (C_L) and 2.01 (St),
 # 0.5 %, 0.06 % and 1.2 % beyond the finest level; at alpha = 1.5 at orders 1.89, 1.89 and 1.89,
-# 0.9 %, 0.1 % and 1.3 % beyond it; alpha = 0.5 has none yet, so it keeps Stojkovic's unbounded
-# values
-ROTATING_CHANNEL_RE100 = {1.0: {"cd": 1.2219, "cl_mean": -2.5965, "st": 0.1756},
+# 0.9 %, 0.1 % and 1.3 % beyond it; at alpha = 0.5 at orders 2.44, 2.99 and 2.04, 0.2 %, 0.04 %
+# and 1.2 % beyond it (a spin without a grid solution keeps Stojkovic's unbounded values)
+ROTATING_CHANNEL_RE100 = {0.5: {"cd": 1.3859, "cl_mean": -1.2692, "st": 0.1748},
+                          1.0: {"cd": 1.2219, "cl_mean": -2.5965, "st": 0.1756},
                           1.5: {"cd": 0.9496, "cl_mean": -4.0349, "st": 0.1746}}
 # the tandem pair: the upstream cylinder's C_D (extrapolated at order 2.85; the finest level 0.04 %
 # above), the downstream one's (order 1.98), and St from the downstream cylinder's lift, the one

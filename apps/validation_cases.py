@@ -229,7 +229,11 @@ def body_cases() -> list[Case]:
     cylinder at three spin ratios, the heaving cylinder near lock-in, the tandem pair and the
     square in a channel."""
     rotating = str(SCENES / "rotating_cylinder_re100.toml")
-    cases = [Case(f"body_rotating_a{spin:g}", "bodies", rotating, {"body.spin": spin},
+    # at alpha = 0.5 the shedding still grows at t = 25 s (docs/bodies.md, the 2.5 s block table),
+    # so that case runs to 45 s and averages over the last 15 s, as its channel's grid solution
+    # averages over 22.5-37.5 s, after its shedding has saturated
+    longer = {0.5: {"t_end": 45.0, "output.average_window": 15.0}}
+    cases = [Case(f"body_rotating_a{spin:g}", "bodies", rotating, {"body.spin": spin, **longer.get(spin, {})},
                   {"kind": "rotating", "spin": spin, "re": 100}) for spin in (0.5, 1.0, 1.5)]
     for kind, scene in (("oscillating", "oscillating_cylinder_re100.toml"),
                         ("tandem", "tandem_cylinders_re100.toml"),
