@@ -11,6 +11,8 @@ free-slip channel's reference in ../shared/reference was computed.
 
     python scripts/openfoam_square_channel.py run OUT --cells-per-side 20 [--family A] [--t-end 150]
     python scripts/openfoam_square_channel.py summarise OUT [OUT ...] [--from 90] [--json FILE]
+    python scripts/openfoam_square_channel.py run OUT --cells-per-side 14 --family B --wall-shear-from 90
+    python scripts/openfoam_square_channel.py wall-shear OUT [--bins 10] [--json FILE]
 
 `run` writes the case (D = 1, U_max = 1, nu = 1 / Re), meshes it with blockMesh, starts the wake
 off its mirror symmetry with a small transverse velocity behind the square (it sheds sooner; the
@@ -21,7 +23,10 @@ every cell count with --cells-per-side N (cells along a side of the square; the 
 square is D / N), so the levels are refinements of one another by the ratio of their N.
 `summarise` prints, per case, mean C_D (pressure and viscous parts), the C_L amplitude and St
 from the lift's zero crossings over whole periods after --from, and, with three levels, the
-Richardson extrapolation and observed order. Needs `apt-get install openfoam`.
+Richardson extrapolation and observed order. `run --wall-shear-from T` also averages the wall
+shear stress on the square from t = T; `wall-shear` then gives each side's time-mean viscous drag
+and its parts along the side (what scripts/body_face_forces.py gives for the SPH).
+Needs `apt-get install openfoam`.
 """
 from __future__ import annotations
 
@@ -212,8 +217,9 @@ def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> 
 
 def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
     """The time-mean viscous drag of each side of the square from the wall shear stress that
-    `run --wall-shear-from` averaged (the traction on the square is -wallShearStress), the top
-    and bottom sides' parts in ``bins`` bins from the front corner to the rear one, on U_max and
+    `run --wall-shear-from` averaged (the traction on the square is -wallShearStress), each
+    side's parts in ``bins`` bins along it (x for the top and bottom from the front corner, y for
+    the front and rear from the bottom corner), on U_max and
     on the mean inflow speed (x 9/4) as body_face_forces.py gives them, and the sides' sum against
     the forces function object's mean viscous drag over the same window."""
     times = sorted((d for d in case.iterdir() if (d / "wallShearStressMean").is_file()),
@@ -226,7 +232,10 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
     tau = patch_values((times[-1] / "wallShearStressMean").read_text(), "square")
     at = patch_face_centres(case, latest, "square", PROG)
     control = (case / "system" / "controlDict").read_text()
-    start = float(re.search(r"timeStart\s+([-+0-9.eE]+)", control).group(1))
+    found = re.search(r"timeStart\s+([-+0-9.eE]+)", control)
+    if found is None:
+        raise ValueError(f"{case / 'system' / 'controlDict'}: no timeStart of the wall shear's average")
+    start = float(found.group(1))
     half, tol = 0.5, 1e-6
     sides = {"front": (0, SQUARE_X - half, 1), "rear": (0, SQUARE_X + half, 1),
              "top": (1, SQUARE_Y + half, 0), "bottom": (1, SQUARE_Y - half, 0)}
