@@ -15,7 +15,9 @@ circle, the quarter around the axis). The four sides' sums add up to the body's 
 
 Why: on a no-slip wall the viscous normal stress 2 mu du_n/dn vanishes (du_n/dn = -du_t/dt = 0
 there, by continuity), so a continuum's viscous drag on a square comes from its top and bottom
-faces only; a viscous x-force on the front or rear face is the scheme's, not the flow's.
+faces only; a viscous x-force on the front or rear face is the discretisation's (the grid
+solution books one of the same size: scripts/openfoam_square_channel.py wall-shear), and the
+sides' bins show where along them the shear differs.
 """
 from __future__ import annotations
 
@@ -49,11 +51,10 @@ class FaceSums:
         self.shape = body_shape(body)
         self.half = np.max(np.abs(self.shape.to_local(self.shape.outline())), axis=0)
         self.k, self.start, self.scale = body_index, start, scale
-        self.sums = np.zeros((4, 4))   # side x (p_x, p_y, v_x, v_y)
-        self.total = np.zeros(4)
         self.bins = bins
-        self.along = np.zeros((4, bins, 4))   # side x bin along it (x for top and bottom, y for
-                                              # front and rear) x force
+        # side x bin along it (x for top and bottom, y for front and rear) x (p_x, p_y, v_x, v_y);
+        # the sides' and the body's sums are its sums over bins and sides
+        self.along = np.zeros((4, bins, 4))
         self.samples = 0
 
     def add(self, sim) -> None:
@@ -66,28 +67,25 @@ class FaceSums:
         kind = sim.state.p.kind.to_numpy()[:n]
         force = sim.scheme.body_force_i.to_numpy()[:n, FORCE_PARTS * self.k:FORCE_PARTS * self.k + 4]
         fluid = (kind == FLUID) & np.any(force != 0.0, axis=1)
-        side = side_of(self.shape.to_local(x[fluid]), self.half[0], self.half[1])
         local = self.shape.to_local(x[fluid])
-        for s in range(4):
-            self.sums[s] += force[fluid][side == s].sum(axis=0)
+        side = side_of(local, self.half[0], self.half[1])
         for s in range(4):   # top and bottom binned by their particles' x, front and rear by y
             on = side == s
             axis = 0 if s in (1, 3) else 1
             b = bin_along(local[on, axis], self.half[axis], self.bins)
             np.add.at(self.along[s], b, force[fluid][on])
-        self.total += force[fluid].sum(axis=0)
         self.samples += 1
 
     def table(self) -> dict:
         if not self.samples:
             return {"status": f"no step after t = {self.start:g}"}
-        mean = self.sums / self.samples * self.scale
+        along = self.along / self.samples * self.scale
+        mean = along.sum(axis=1)
         out = {side: {"cd_pressure": mean[s, 0], "cl_pressure": mean[s, 1], "cd_viscous": mean[s, 2],
                       "cl_viscous": mean[s, 3]} for s, side in enumerate(SIDES)}
-        total = self.total / self.samples * self.scale
+        total = mean.sum(axis=0)
         out["all"] = {"cd_pressure": total[0], "cl_pressure": total[1], "cd_viscous": total[2],
                       "cl_viscous": total[3]}
-        along = self.along / self.samples * self.scale
         edges = np.linspace(-1.0, 1.0, self.bins + 1)
         out["along"] = {"x_over_side": list(0.5 * edges), "note": "bins of the body-frame x (top, "
                         "bottom: -0.5 the front corner) or y (front, rear: -0.5 the bottom corner) over "

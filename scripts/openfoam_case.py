@@ -168,16 +168,14 @@ def run_tool(cmd: list[str], case: Path, log: str, prog: str) -> None:
         raise SystemExit(f"{prog}: {cmd[0]} failed (exit {rc}); see {case / log}")
 
 
-def centres(case: Path, prog: str) -> tuple[np.ndarray, np.ndarray]:
-    """Cell centres and inlet face centres, from postProcess -func writeCellCentres."""
-    run_tool(["postProcess", "-func", "writeCellCentres", "-time", "0"], case, "writeCellCentres.log", prog)
-    text = (case / "0" / "C").read_text()
-    cells = read_vectors(text[text.index("internalField"):text.index("boundaryField")])
-    inlet_block = text[text.index("inlet", text.index("boundaryField")):]
-    inlet = read_vectors(inlet_block[inlet_block.index("value"):])
+def cell_centres_text(case: Path, time: str, prog: str) -> str:
+    """The ASCII field C (cell centres, and face centres on each patch) that postProcess -func
+    writeCellCentres writes at ``time``; the files it writes are removed again."""
+    run_tool(["postProcess", "-func", "writeCellCentres", "-time", time], case, "writeCellCentres.log", prog)
+    text = (case / time / "C").read_text()
     for name in ("C", "Cx", "Cy", "Cz", "V"):
-        (case / "0" / name).unlink(missing_ok=True)
-    return cells, inlet
+        (case / time / name).unlink(missing_ok=True)
+    return text
 
 
 def patch_values(text: str, patch: str) -> np.ndarray:
@@ -187,13 +185,16 @@ def patch_values(text: str, patch: str) -> np.ndarray:
     return read_vectors(block[block.index("value"):])
 
 
+def centres(case: Path, prog: str) -> tuple[np.ndarray, np.ndarray]:
+    """Cell centres and inlet face centres at time 0."""
+    text = cell_centres_text(case, "0", prog)
+    cells = read_vectors(text[text.index("internalField"):text.index("boundaryField")])
+    return cells, patch_values(text, "inlet")
+
+
 def patch_face_centres(case: Path, time: str, patch: str, prog: str) -> np.ndarray:
-    """The face centres of ``patch`` (postProcess -func writeCellCentres at ``time``)."""
-    run_tool(["postProcess", "-func", "writeCellCentres", "-time", time], case, "writeCellCentres.log", prog)
-    centres_at = patch_values((case / time / "C").read_text(), patch)
-    for name in ("C", "Cx", "Cy", "Cz", "V"):
-        (case / time / name).unlink(missing_ok=True)
-    return centres_at
+    """The face centres of ``patch`` at ``time``."""
+    return patch_values(cell_centres_text(case, time, prog), patch)
 
 
 def face_edges(start: float, centres_along: np.ndarray) -> np.ndarray:
