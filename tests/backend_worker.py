@@ -116,7 +116,11 @@ def main(argv) -> int:
     out.mkdir(parents=True, exist_ok=True)
     from taichi_sph.runtime import device_summary, init_taichi
     init_taichi(arch)
-    (out / "primitives.json").write_text(json.dumps({"device": device_summary(), **primitives()}))
+    import taichi as ti
+    cfg = ti.lang.impl.current_cfg()
+    compile_settings = {"advanced_optimization": cfg.advanced_optimization, "opt_level": cfg.opt_level}
+    (out / "primitives.json").write_text(json.dumps({"device": device_summary(), "compile": compile_settings,
+                                                     **primitives()}))
     for name in names:
         run_case(name, out)
     return 0

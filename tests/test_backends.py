@@ -34,6 +34,7 @@ from taichi_sph.devices import cuda_devices, vulkan_device_taichi_uses, vulkan_d
 
 sys.path.insert(0, str(Path(__file__).parent))
 from backend_worker import CASES, SCAN_SIZES  # noqa: E402
+from conftest import FAST_COMPILE  # noqa: E402
 
 STRICT = {"x_dp": 3e-3, "v_u": 1e-3, "rho": 3e-5, "force": 2e-4}
 LOOSE = {"x_dp": 0.1, "v_u": 0.05, "rho": 2e-3, "force": 5e-3}
@@ -73,11 +74,13 @@ DEFAULT_CASES = sorted(set(CASES) - SLOW_CASES)
 def _run_workers(root: Path, names: list[str]) -> dict:
     """Both workers over ``names``, side by side: {arch: folder}."""
     _device_or_skip()
+    # the workers compile as production runs do (the tolerances above were measured so)
+    env = {name: value for name, value in os.environ.items() if name not in FAST_COMPILE}
     procs = {}
     for arch in ("cpu", OTHER):
         log = open(root / f"{arch}.log", "w")
         procs[arch] = (subprocess.Popen([sys.executable, str(WORKER), arch, str(root / arch), *names],
-                                        stdout=log, stderr=subprocess.STDOUT), log)
+                                        stdout=log, stderr=subprocess.STDOUT, env=env), log)
     for arch, (proc, log) in procs.items():
         proc.wait(timeout=1200)
         log.close()
@@ -113,6 +116,15 @@ def match(xa, xb, period):
 def test_the_other_arch_runs_on_the_device_it_names(runs):
     device = json.loads((runs[OTHER] / "primitives.json").read_text())["device"]
     assert device["arch"] == OTHER and device["name"] == _device_or_skip().name
+
+
+def test_the_workers_compile_as_production_runs_do(runs):
+    """The suite compiles for start-up (conftest.FAST_COMPILE); the cross-backend workers must not."""
+    import taichi as ti
+    assert ti.lang.impl.current_cfg().advanced_optimization is False   # the suite's own process
+    for arch in ("cpu", OTHER):
+        compiled = json.loads((runs[arch] / "primitives.json").read_text())["compile"]
+        assert compiled["advanced_optimization"] is True and compiled["opt_level"] >= 1, arch
 
 
 @pytest.mark.parametrize("arch", ["cpu", OTHER])
