@@ -125,9 +125,11 @@ def main(argv=None) -> int:
     sums = FaceSums(scene.bodies[args.body], args.body, args.start, scale, args.bins)
     summary = taichi_sph.run(scene, callback=sums.add, every=args.every, out=args.out)
     table = sums.table()
+    bodies = summary.get("bodies") or []
+    run = bodies[args.body] if len(bodies) > args.body else summary   # the chosen body's coefficients
     print(f"{scene.name}: per side of body {scene.body_names[args.body]}, t >= {args.start:g} s, "
-          f"{table.get('samples', 0)} samples; run C_D {summary.get('cd')}, pressure "
-          f"{summary.get('cd_pressure')}, viscous {summary.get('cd_viscous')}\n")
+          f"{table.get('samples', 0)} samples; run C_D {run.get('cd')}, pressure "
+          f"{run.get('cd_pressure')}, viscous {run.get('cd_viscous')}\n")
     print("| side | C_D pressure | C_D viscous | C_L pressure | C_L viscous |\n|---|---|---|---|---|")
     for side in SIDES + ("all",):
         if side in table:
@@ -142,7 +144,8 @@ def main(argv=None) -> int:
                   + " | ".join(f"{a[n]['cd_viscous'][k]:.4f}" for n in ("top", "bottom", "front", "rear"))
                   + " |")
     if args.json is not None:
-        run = {k: summary.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st", "status")}
+        run = {**{k: run.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st")},
+               "status": summary.get("status")}
         args.json.write_text(json.dumps({"scene": str(args.scene), "overrides": args.overrides,
                                          "from": args.start, "sides": table, "run": run}, indent=1))
     return 0
