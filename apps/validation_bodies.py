@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from . import references as ref
 from .validation_eval import rel
-from .validation_format import DASH, dec, pct, table_head, table_row, wall
+from .validation_format import DASH, abs_pct, dec, pct, table_head, table_row, wall
 from .validation_io import CaseOutputs
 
 TARGETS = {"cd": 0.05, "cl_mean": 0.05, "st": 0.03}
@@ -38,17 +38,22 @@ def body_row(case, io: CaseOutputs) -> dict:
     """A body case's coefficients (each body's where there are several), reference and errors."""
     row = io.base(case)
     summary = io.summary(case) if io.ok(case) else {}
-    row.update({k: summary.get(k) for k in ("cd", "cl_mean", "st", "st_source", "heave_st")})
+    row.update({k: summary.get(k)
+                for k in ("cd", "cl_mean", "st", "st_uncertainty", "st_source", "heave_st")})
     scene = case.resolved()
     row["d_over_dp"] = scene.body.diameter / scene.dp
-    row["bodies"] = [{k: b.get(k) for k in ("name", "cd", "cl_mean", "st")}
+    row["bodies"] = [{k: b.get(k) for k in ("name", "cd", "cl_mean", "st", "st_uncertainty")}
                      for b in summary.get("bodies", [])]
-    if row["st"] is None:   # several bodies, the first one's lift without a peak: the wake's St is
+    if row["st"] is None:   # several bodies in a run from before the summary's St was the wake's
         shedding = next((b for b in row["bodies"] if b["st"] is not None), None)   # the one that sheds
         if shedding is not None:
-            row["st"], row["st_source"] = shedding["st"], f"{shedding['name']} cylinder's lift"
+            row["st"], row["st_uncertainty"] = shedding["st"], shedding["st_uncertainty"]
+            row["st_source"] = f"{shedding['name']}'s lift"
     values, source = _reference(case, summary)
     row["reference"], row["source"] = values, source
+    # the St error that the run's averaging window resolves: its St uncertainty (half the spectral
+    # bin, 1 / (2 T) in frequency) over the reference
+    row["st_resolved"] = rel_uncertainty(row.get("st_uncertainty"), values.get("st"))
     for key, tolerance in TARGETS.items():
         err = rel(row.get(key), values.get(key))
         row[f"err_{key}"] = err
@@ -57,6 +62,13 @@ def body_row(case, io: CaseOutputs) -> dict:
         published = ref.ROTATING_RE100[case.meta["spin"]]
         row["published"] = {key: rel(row.get(key), published[key]) for key in TARGETS}
     return row
+
+
+def rel_uncertainty(uncertainty, reference) -> float | None:
+    """An uncertainty relative to the reference value, None where either is missing or zero."""
+    if uncertainty is None or not reference:
+        return None
+    return abs(uncertainty / reference)
 
 
 def body_rows(cases, io: CaseOutputs) -> list[dict]:
@@ -73,15 +85,19 @@ def render_bodies(rows: list[dict]) -> list[str]:
          "The body scenes of `assets/scenes/` as shipped (D/dp 10 in the free stream; "
          "docs/bodies.md has the set-ups and the analysis). Targets: C_D and mean C_L within "
          f"{100 * TARGETS['cd']:.0f} %, St within {100 * TARGETS['st']:.0f} % of the reference; "
-         "'–' where no reference value was found in a text we could read.", ""]
+         "'–' where no reference value was found in a text we could read. 'St resolved to': "
+         "the run's St uncertainty (half the frequency bin of its averaging window, 1 / (2 T)) over "
+         "the reference; an St error below it is not resolved by the run.", ""]
     L += table_head(["case", "set-up", "D/dp", "wall s", "C_D", "ref.", "err", "mean C_L", "ref.", "err",
-                     "St", "ref.", "err", "status"])
+                     "St", "ref.", "err", "St resolved to", "status"])
     for r in rows:
         rf = r["reference"]
         L.append(table_row([r["case"], SET_UP[r["kind"]].format(**r), f"{r['d_over_dp']:g}", wall(r),
                             dec(r.get("cd"), 3), dec(rf.get("cd"), 3), cell(r, "cd"),
                             dec(r.get("cl_mean"), 3), dec(rf.get("cl_mean"), 3), cell(r, "cl_mean"),
-                            dec(r.get("st"), 4), dec(rf.get("st"), 4), cell(r, "st"), r["status"]]))
+                            dec(r.get("st"), 4), dec(rf.get("st"), 4), cell(r, "st"),
+                            DASH if r.get("st_resolved") is None else f"± {abs_pct(r['st_resolved'])}",
+                            r["status"]]))
     L.append("")
     for r in rows:
         if len(r["bodies"]) > 1:

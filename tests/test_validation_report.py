@@ -269,7 +269,8 @@ def test_the_bodies_section_compares_each_body_case_with_its_reference(tmp_path)
         "body_tandem": _summary(by_name["body_tandem"], cd=tandem["cd"], cl_mean=0.0, st=None,
                                 bodies=[{"name": "upstream", "cd": tandem["cd"], "cl_mean": 0.0, "st": None},
                                         {"name": "downstream", "cd": 0.05, "cl_mean": 0.0,
-                                         "st": 1.1 * tandem["st"]}], wall_time_s=100.0),
+                                         "st": 1.1 * tandem["st"], "st_uncertainty": 0.01}],
+                                wall_time_s=100.0),
         "body_oscillating": _summary(by_name["body_oscillating"], cd=1.45, cl_mean=0.0, st=0.1490,
                                      heave_st=0.1485, st_source="vortex lift (...)", wall_time_s=100.0),
     }
@@ -286,11 +287,13 @@ def test_the_bodies_section_compares_each_body_case_with_its_reference(tmp_path)
     pair = rows["body_tandem"]
     assert pair["err_cd"] == pytest.approx(0.0) and pair["err_st"] == pytest.approx(0.1)
     assert not pair["pass_st"]
+    assert pair["st_resolved"] == pytest.approx(0.01 / tandem["st"])   # the downstream's window
     text = render_report(data, "test machine", "test", False, [])
     section = text.split("## 7. Bodies")[1]
     assert "+20.0 % miss" in section and "Stojkovic" in section and "`body_square`: missing" in section
     assert "body_rotating_a1 against Stojkovic" in section
-    assert "St from the downstream cylinder's lift" in section
+    assert "St from the downstream's lift" in section
+    assert f"± {100 * 0.01 / tandem['st']:.1f} %" in section
 
 
 def test_report_command_refuses_a_folder_without_results_in_one_line(tmp_path):
