@@ -51,8 +51,13 @@ def body_row(case, io: CaseOutputs) -> dict:
             row["st_source"] = f"{shedding['name']}'s lift"
     values, source = _reference(case, summary)
     row["reference"], row["source"] = values, source
-    # the St error that the run's averaging window resolves: its St uncertainty (half the spectral
-    # bin, 1 / (2 T) in frequency) over the reference
+    # the St error that the run's averaging window resolves: its St uncertainty (at least half the
+    # spectral bin, 1 / (2 T) in frequency) over the reference; for a run from before the summary
+    # had one, that half bin from its window (marked: a floor)
+    row["st_half_bin_only"] = row.get("st_uncertainty") is None and row.get("st") is not None
+    if row["st_half_bin_only"] and summary.get("average_to_s") is not None:
+        window = summary["average_to_s"] - summary["average_from_s"]
+        row["st_uncertainty"] = scene.body.diameter / (2.0 * window * scene.u_ref)
     row["st_resolved"] = rel_uncertainty(row.get("st_uncertainty"), values.get("st"))
     for key, tolerance in TARGETS.items():
         err = rel(row.get(key), values.get(key))
@@ -87,7 +92,8 @@ def render_bodies(rows: list[dict]) -> list[str]:
          f"{100 * TARGETS['cd']:.0f} %, St within {100 * TARGETS['st']:.0f} % of the reference; "
          "'–' where no reference value was found in a text we could read. 'St resolved to': "
          "the run's St uncertainty (half the frequency bin of its averaging window, 1 / (2 T)) over "
-         "the reference; an St error below it is not resolved by the run.", ""]
+         "the reference; an St error below it is not resolved by the run (*: a run from before "
+         "the summary gave St an uncertainty, so the half bin of its window alone).", ""]
     L += table_head(["case", "set-up", "D/dp", "wall s", "C_D", "ref.", "err", "mean C_L", "ref.", "err",
                      "St", "ref.", "err", "St resolved to", "status"])
     for r in rows:
@@ -96,7 +102,8 @@ def render_bodies(rows: list[dict]) -> list[str]:
                             dec(r.get("cd"), 3), dec(rf.get("cd"), 3), cell(r, "cd"),
                             dec(r.get("cl_mean"), 3), dec(rf.get("cl_mean"), 3), cell(r, "cl_mean"),
                             dec(r.get("st"), 4), dec(rf.get("st"), 4), cell(r, "st"),
-                            DASH if r.get("st_resolved") is None else f"± {abs_pct(r['st_resolved'])}",
+                            DASH if r.get("st_resolved") is None else
+                            f"± {abs_pct(r['st_resolved'])}" + ("*" if r["st_half_bin_only"] else ""),
                             r["status"]]))
     L.append("")
     for r in rows:

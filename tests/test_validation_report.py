@@ -263,7 +263,7 @@ def test_the_bodies_section_compares_each_body_case_with_its_reference(tmp_path)
     results = {
         "body_rotating_a1": _summary(by_name["body_rotating_a1"], cd=grid["cd"] * 1.2,
                                      cl_mean=grid["cl_mean"] * 0.98, st=grid["st"] * 1.01,
-                                     wall_time_s=100.0),
+                                     average_from_s=15.0, average_to_s=25.0, wall_time_s=100.0),
         "body_rotating_a1.5": _summary(by_name["body_rotating_a1.5"], cd=1.0, cl_mean=-3.9, st=0.17,
                                        wall_time_s=100.0),
         "body_tandem": _summary(by_name["body_tandem"], cd=tandem["cd"], cl_mean=0.0, st=None,
@@ -288,12 +288,16 @@ def test_the_bodies_section_compares_each_body_case_with_its_reference(tmp_path)
     assert pair["err_cd"] == pytest.approx(0.0) and pair["err_st"] == pytest.approx(0.1)
     assert not pair["pass_st"]
     assert pair["st_resolved"] == pytest.approx(0.01 / tandem["st"])   # the downstream's window
+    # a run without an St uncertainty: the half bin of its 10 s window, D / (2 T U), marked
+    half_bin = 0.25 / (2 * 10.0 * by_name["body_rotating_a1"].resolved().u_ref)
+    assert spin["st_resolved"] == pytest.approx(half_bin / grid["st"]) and spin["st_half_bin_only"]
     text = render_report(data, "test machine", "test", False, [])
     section = text.split("## 7. Bodies")[1]
     assert "+20.0 % miss" in section and "Stojkovic" in section and "`body_square`: missing" in section
     assert "body_rotating_a1 against Stojkovic" in section
     assert "St from the downstream's lift" in section
-    assert f"± {100 * 0.01 / tandem['st']:.1f} %" in section
+    assert f"± {100 * 0.01 / tandem['st']:.1f} % |" in section
+    assert f"± {100 * half_bin / grid['st']:.1f} %* |" in section
 
 
 def test_report_command_refuses_a_folder_without_results_in_one_line(tmp_path):
