@@ -63,6 +63,15 @@ def wall_shear_mean(patch: str, start: float) -> str:
 """
 
 
+def averaged_since(case: Path) -> float:
+    """The timeStart of the case's wall-shear average (:func:`wall_shear_mean`) in its controlDict."""
+    control = (case / "system" / "controlDict").read_text()
+    found = re.search(r"timeStart\s+([-+0-9.eE]+)", control)
+    if found is None:
+        raise ValueError(f"{case / 'system' / 'controlDict'}: no timeStart of the wall shear's average")
+    return float(found.group(1))
+
+
 def control_dict(t_end: float, dt: float, forces: dict[str, tuple[str, tuple[float, float]]],
                  write_interval: float = 10.0, extra: str = "") -> str:
     """pimpleFoam to t_end from dt, the step adjusted to Courant 0.5, and one `forces` function

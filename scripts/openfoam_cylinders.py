@@ -8,6 +8,8 @@ code (OpenFOAM v1912, Debian's package `openfoam`), as ../shared/reference was.
     python scripts/openfoam_cylinders.py run SCENE.toml OUT --cells-around 96 [--set body.spin=1.5]
                                          [--t-end 37.5]
     python scripts/openfoam_cylinders.py summarise OUT [OUT ...] [--from 22.5] [--json FILE]
+    python scripts/openfoam_cylinders.py run SCENE.toml OUT --cells-around 96 --wall-shear-from 22.5
+    python scripts/openfoam_cylinders.py wall-shear OUT [--bins 10] [--json FILE]
 
 What is taken from the scene: the channel (length, width; side walls free-slip -> OpenFOAM `slip`,
 no-slip -> `noSlip`), the uniform inflow speed U at x = 0 (p = 0 and inletOutlet velocity at
@@ -27,6 +29,13 @@ by N / 96, so the levels refine one another by the ratio of their N (Richardson 
 C_L amplitude and St (from that body's lift over whole periods after --from; the mean
 alone when its lift does not oscillate), all on U and D as taichi-sph reports them, and the
 Richardson extrapolation and observed order over the three finest levels.
+
+`run --wall-shear-from T` also averages the wall shear stress on every cylinder from t = T;
+`wall-shear` then gives each cylinder's time-mean viscous drag per quarter (front, top, rear,
+bottom: the quarter around each axis, as scripts/body_face_forces.py assigns a circle's
+particles) and in --bins bins along each quarter (x for the top and bottom, y for the front and
+rear, over [-R, R]), to set beside body_face_forces.py's, and checks their sum against the
+forces function object's viscous drag.
 """
 from __future__ import annotations
 
@@ -40,9 +49,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from openfoam_case import (FV_SCHEMES, FV_SOLUTION, centres, control_dict, geometric_ratio,  # noqa: E402
-                           header, laminar_fluid, load_forces, period_coefficients, richardson_levels,
-                           run_tool, steady_coefficients, vector_list, write_levels_json)
+from body_face_forces import SIDES, bin_along, side_of  # noqa: E402
+from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, centres, control_dict,  # noqa: E402
+                           face_edges, geometric_ratio, header, laminar_fluid, load_forces,
+                           patch_face_centres, patch_values, period_coefficients, richardson_levels,
+                           run_tool, steady_coefficients, vector_list, wall_shear_mean, write_levels_json)
 
 PROG = "openfoam_cylinders"
 BASE_N = 96                 # cells around a circle in the base mesh
@@ -249,7 +260,8 @@ def write_fields(case: Path, channel: dict, cells: np.ndarray) -> None:
         + cylinders_p + "    frontAndBack { type empty; }\n}\n")
 
 
-def run(scene_path: Path, overrides: dict, case: Path, n_around: int, t_end: float | None) -> None:
+def run(scene_path: Path, overrides: dict, case: Path, n_around: int, t_end: float | None,
+        wall_shear_from: float | None = None) -> None:
     from taichi_sph.scene import SceneError, load_scene
     try:
         scene = load_scene(scene_path, overrides)
@@ -266,8 +278,10 @@ def run(scene_path: Path, overrides: dict, case: Path, n_around: int, t_end: flo
     (case / "system" / "blockMeshDict").write_text(mesh)
     forces = {f"forces_{b['name']}": (b["name"], (b["x"], channel["yc"])) for b in channel["bodies"]}
     dt = 0.1 * FIRST_CELL * channel["d"] / n_around / channel["u"]
+    patches = " ".join(b["name"] for b in channel["bodies"])
     (case / "system" / "controlDict").write_text(
-        control_dict(t_end, dt, forces, write_interval=10.0 * channel["d"] / channel["u"]))
+        control_dict(t_end, dt, forces, write_interval=10.0 * channel["d"] / channel["u"],
+                     extra="" if wall_shear_from is None else wall_shear_mean(patches, wall_shear_from)))
     (case / "system" / "fvSchemes").write_text(FV_SCHEMES)
     (case / "system" / "fvSolution").write_text(FV_SOLUTION)
     laminar_fluid(case, channel["nu"])
@@ -296,6 +310,81 @@ def coefficients(case: Path, start: float) -> dict:
             c = {**steady_coefficients(f, start, force_scale), "st": None, "note": c["status"]}
         out["bodies"][body["name"]] = c
     return out
+
+
+def quarter_drag(tau: np.ndarray, at: np.ndarray, centre: tuple[float, float], radius: float,
+                 scale: float, bins: int) -> dict:
+    """One circle's time-mean viscous C_D per quarter and in ``bins`` bins along each, from the
+    wall shear stress ``tau`` (OpenFOAM's, so the traction on the body is -tau) on faces centred
+    at ``at``. The faces tile the circle from the O-grid blocks' corner at -135 degrees, each
+    centre at its face's mid-angle, so the chord of face k is 2 R sin((e_(k+1) - e_k) / 2) between
+    the edges of openfoam_case.face_edges in angle. ``scale`` = 1 / (1/2 U^2 D)."""
+    local = at[:, :2] - np.asarray(centre)
+    start = -0.75 * math.pi
+    angle = (np.arctan2(local[:, 1], local[:, 0]) - start) % (2.0 * math.pi) + start
+    order = np.argsort(angle)
+    edges = face_edges(start, angle[order])
+    if abs(edges[-1] - (start + 2.0 * math.pi)) > 1e-4:
+        raise ValueError(f"the faces do not tile the circle (last edge {math.degrees(edges[-1]):.4f} deg)")
+    chord = 2.0 * radius * np.sin(0.5 * np.diff(edges))
+    fx = -tau[order, 0] * chord * scale
+    local = local[order]
+    side = side_of(local, radius, radius)
+    out = {}
+    for k, name in enumerate(SIDES):
+        on = side == k
+        axis = 0 if name in ("top", "bottom") else 1
+        along = np.zeros(bins)
+        np.add.at(along, bin_along(local[on, axis], radius, bins), fx[on])
+        out[name] = {"cd_viscous": float(fx[on].sum()), "along": list(along)}
+    out["all"] = float(fx.sum())
+    return out
+
+
+def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
+    """Each cylinder's time-mean viscous C_D per quarter and along it, from the wall shear stress
+    that `run --wall-shear-from` averaged, against the forces function object's over the window."""
+    try:
+        meta = json.loads((case / "case.json").read_text())
+    except (OSError, ValueError):
+        print(f"{PROG}: error: not a case folder: {case}", file=sys.stderr)
+        return 2
+    times = sorted((d for d in case.iterdir() if (d / "wallShearStressMean").is_file()),
+                   key=lambda d: float(d.name))
+    if not times:
+        print(f"{PROG}: error: no wallShearStressMean in {case} (run it with --wall-shear-from)",
+              file=sys.stderr)
+        return 2
+    channel, latest = meta["channel"], times[-1].name
+    start = averaged_since(case)
+    scale = 1.0 / (0.5 * channel["u"] ** 2 * channel["d"])
+    text = (times[-1] / "wallShearStressMean").read_text()
+    out = {"case": str(case), "cells_around": meta["cells_around"], "time": float(latest), "from": start,
+           "note": "C_D viscous on U, D; bins over [-R, R] of x (top, bottom) or y (front, rear)",
+           "bodies": {}}
+    for body in channel["bodies"]:
+        name = body["name"]
+        sides = quarter_drag(patch_values(text, name), patch_face_centres(case, latest, name, PROG),
+                             (body["x"], channel["yc"]), 0.5 * channel["d"], scale, bins)
+        forces = load_forces(case, f"forces_{name}")
+        window = forces["t"] >= start
+        sides["forces_function_object"] = float(np.mean(forces["fx_v"][window]) * scale)
+        out["bodies"][name] = sides
+        print(f"{name}: time-mean wall shear over t = {start:g}-{latest} s, viscous C_D on U and D")
+        for side in SIDES:
+            print(f"  {side:6s} {sides[side]['cd_viscous']:+.4f}")
+        print(f"  sum    {sides['all']:+.4f}; the forces function object's mean over the window "
+              f"{sides['forces_function_object']:+.4f}")
+        print("\n| x or y / R | top | bottom | front | rear |\n|---|---|---|---|---|")
+        edges = np.linspace(-1.0, 1.0, bins + 1)
+        for k in range(bins):
+            print(f"| {edges[k]:+.2f} to {edges[k + 1]:+.2f} | "
+                  + " | ".join(f"{sides[n]['along'][k]:.4f}" for n in ("top", "bottom", "front", "rear"))
+                  + " |")
+        print()
+    if json_out is not None:
+        json_out.write_text(json.dumps(out, indent=1))
+    return 0
 
 
 def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> int:
@@ -346,6 +435,12 @@ def main(argv=None) -> int:
     r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="a scene override, as taichi-sph run's")
     r.add_argument("--t-end", type=float, default=None, help="end time [s] (default 150 D / U)")
+    r.add_argument("--wall-shear-from", type=float, default=None,
+                   help="also average the wall shear stress on the cylinders from this time (for wall-shear)")
+    w = sub.add_parser("wall-shear")
+    w.add_argument("case", type=Path)
+    w.add_argument("--bins", type=int, default=10, help="bins along each quarter")
+    w.add_argument("--json", type=Path, default=None)
     s = sub.add_parser("summarise")
     s.add_argument("cases", type=Path, nargs="+")
     s.add_argument("--from", dest="start", type=float, default=None,
@@ -360,8 +455,16 @@ def main(argv=None) -> int:
             overrides = parse_overrides(args.overrides)
         except SceneError as exc:
             parser.error(str(exc))
-        run(args.scene, overrides, args.out, args.cells_around, args.t_end)
+        run(args.scene, overrides, args.out, args.cells_around, args.t_end, args.wall_shear_from)
         return 0
+    if args.command == "wall-shear":
+        if args.bins < 1:
+            parser.error(f"--bins {args.bins}: needs at least 1")
+        try:
+            return wall_shear(args.case, args.bins, args.json)
+        except ValueError as exc:
+            print(f"{PROG}: error: {exc}", file=sys.stderr)
+            return 2
     start = args.start
     if start is None:
         try:

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import shutil
 import sys
 from pathlib import Path
@@ -40,10 +39,10 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from openfoam_case import (FV_SCHEMES, FV_SOLUTION, centres, control_dict, geometric_ratio,  # noqa: E402
-                           header, laminar_fluid, load_forces, patch_face_centres, patch_values,
-                           period_coefficients, richardson_levels, run_tool, vector_list, wall_shear_mean,
-                           write_levels_json, face_edges, binned_integral)
+from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, binned_integral,  # noqa: E402
+                           centres, control_dict, face_edges, geometric_ratio, header, laminar_fluid,
+                           load_forces, patch_face_centres, patch_values, period_coefficients,
+                           richardson_levels, run_tool, vector_list, wall_shear_mean, write_levels_json)
 
 PROG = "openfoam_square_channel"
 
@@ -231,11 +230,7 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
     latest = times[-1].name
     tau = patch_values((times[-1] / "wallShearStressMean").read_text(), "square")
     at = patch_face_centres(case, latest, "square", PROG)
-    control = (case / "system" / "controlDict").read_text()
-    found = re.search(r"timeStart\s+([-+0-9.eE]+)", control)
-    if found is None:
-        raise ValueError(f"{case / 'system' / 'controlDict'}: no timeStart of the wall shear's average")
-    start = float(found.group(1))
+    start = averaged_since(case)
     half, tol = 0.5, 1e-6
     sides = {"front": (0, SQUARE_X - half, 1), "rear": (0, SQUARE_X + half, 1),
              "top": (1, SQUARE_Y + half, 0), "bottom": (1, SQUARE_Y - half, 0)}

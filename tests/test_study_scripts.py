@@ -266,6 +266,32 @@ def test_the_openfoam_cylinders_coefficients_are_per_body(tmp_path):
     assert down["st"] == pytest.approx(0.16, rel=1e-4) and down["window"][0] >= 22.5
 
 
+def test_the_openfoam_cylinders_wall_shear_is_split_by_quarter_from_the_face_chords():
+    """quarter_drag: faces centred at mid-angle on a circle, tiling it from the O-grid's -135
+    degree corner; a uniform traction gives each quarter a quarter of sum(chords) and the bins
+    add up to their quarter; a traction on the top half only lands in the top and the upper
+    halves of front and rear; a gap in the faces is refused."""
+    of = _script("openfoam_cylinders")
+    n, radius, centre = 96, 0.125, (1.5, 2.0)
+    mid = -0.75 * np.pi + (np.arange(n) + 0.5) * 2 * np.pi / n
+    at = np.stack([centre[0] + radius * np.cos(mid), centre[1] + radius * np.sin(mid), 0 * mid], axis=1)
+    tau = np.zeros((n, 3))
+    tau[:, 0] = -1.0   # traction +1 in x on every face
+    out = of.quarter_drag(tau, at, centre, radius, scale=1.0, bins=10)
+    total = 2 * radius * n * np.sin(np.pi / n)
+    assert out["all"] == pytest.approx(total, rel=1e-9)
+    for side in ("front", "top", "rear", "bottom"):
+        assert out[side]["cd_viscous"] == pytest.approx(total / 4, rel=1e-9)
+        assert sum(out[side]["along"]) == pytest.approx(out[side]["cd_viscous"], rel=1e-12)
+    upper = tau.copy()
+    upper[at[:, 1] < centre[1], 0] = 0.0
+    top = of.quarter_drag(upper, at, centre, radius, scale=1.0, bins=10)
+    assert top["bottom"]["cd_viscous"] == 0.0 and top["top"]["cd_viscous"] == pytest.approx(total / 4)
+    assert top["front"]["along"][:5] == [0.0] * 5 and top["front"]["cd_viscous"] == pytest.approx(total / 8)
+    with pytest.raises(ValueError, match="do not tile"):
+        of.quarter_drag(tau[1:], at[1:], centre, radius, scale=1.0, bins=10)
+
+
 def test_body_face_forces_gives_each_particle_the_side_it_faces():
     """scripts/body_face_forces.py: points beside a 2 x 1 box in its frame go to the side whose
     scaled distance is largest (front -x, top +y, rear +x, bottom -y)."""
