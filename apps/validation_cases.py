@@ -231,14 +231,23 @@ def body_cases() -> list[Case]:
     rotating = str(SCENES / "rotating_cylinder_re100.toml")
     # at alpha = 0.5 the shedding still grows at t = 25 s (docs/bodies.md, the 2.5 s block table),
     # so that case runs to 45 s and averages over the last 15 s, as its channel's grid solution
-    # averages over 22.5-37.5 s, after its shedding has saturated
-    longer = {0.5: {"t_end": 45.0, "output.average_window": 15.0}}
+    # averages over 22.5-37.5 s, after its shedding has saturated; at alpha = 1 and 1.5 it is
+    # saturated from t = 15 s, and they average over 15-45 s: a 10 s window resolves St only to
+    # 7 % (half its frequency bin), a 30 s one to 2.4 %, below the 3 % target
+    longer = {0.5: {"t_end": 45.0, "output.average_window": 15.0},
+              1.0: {"t_end": 45.0, "output.average_window": 30.0},
+              1.5: {"t_end": 45.0, "output.average_window": 30.0}}
     cases = [Case(f"body_rotating_a{spin:g}", "bodies", rotating, {"body.spin": spin, **longer.get(spin, {})},
                   {"kind": "rotating", "spin": spin, "re": 100}) for spin in (0.5, 1.0, 1.5)]
+    # the tandem pair's SPH wake sheds irregularly at D/dp 10 (St of 8 s blocks 0.11-0.15; the
+    # halves of an 18-60 s window 0.138 and 0.121; docs/bodies.md), so one 12 s window of the
+    # shipped 30 s run can land anywhere in that range: its case runs to 60 s and averages over 42 s
+    overrides = {"tandem": {"t_end": 60.0, "output.average_window": 42.0}}
     for kind, scene in (("oscillating", "oscillating_cylinder_re100.toml"),
                         ("tandem", "tandem_cylinders_re100.toml"),
                         ("square", "square_cylinder_channel.toml")):
-        cases.append(Case(f"body_{kind}", "bodies", str(SCENES / scene), {}, {"kind": kind}))
+        cases.append(Case(f"body_{kind}", "bodies", str(SCENES / scene), overrides.get(kind, {}),
+                          {"kind": kind}))
     return cases
 
 
