@@ -63,6 +63,14 @@ def wall_shear_mean(patch: str, start: float) -> str:
 """
 
 
+def latest_wall_shear_mean(case: Path) -> Path | None:
+    """The latest time folder of ``case`` holding the wall shear's time mean
+    (:func:`wall_shear_mean`), or None where the case was run without it."""
+    times = sorted((d for d in case.iterdir() if (d / "wallShearStressMean").is_file()),
+                   key=lambda d: float(d.name))
+    return times[-1] if times else None
+
+
 def averaged_since(case: Path) -> float:
     """The timeStart of the case's wall-shear average (:func:`wall_shear_mean`) in its controlDict."""
     control = (case / "system" / "controlDict").read_text()

@@ -51,9 +51,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from body_face_forces import SIDES, bin_along, side_of  # noqa: E402
 from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, centres, control_dict,  # noqa: E402
-                           face_edges, geometric_ratio, header, laminar_fluid, load_forces,
-                           patch_face_centres, patch_values, period_coefficients, richardson_levels,
-                           run_tool, steady_coefficients, vector_list, wall_shear_mean, write_levels_json)
+                           face_edges, geometric_ratio, header, laminar_fluid, latest_wall_shear_mean,
+                           load_forces, patch_face_centres, patch_values, period_coefficients,
+                           richardson_levels, run_tool, steady_coefficients, vector_list, wall_shear_mean,
+                           write_levels_json)
 
 PROG = "openfoam_cylinders"
 BASE_N = 96                 # cells around a circle in the base mesh
@@ -349,16 +350,15 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
     except (OSError, ValueError):
         print(f"{PROG}: error: not a case folder: {case}", file=sys.stderr)
         return 2
-    times = sorted((d for d in case.iterdir() if (d / "wallShearStressMean").is_file()),
-                   key=lambda d: float(d.name))
-    if not times:
+    latest_mean = latest_wall_shear_mean(case)
+    if latest_mean is None:
         print(f"{PROG}: error: no wallShearStressMean in {case} (run it with --wall-shear-from)",
               file=sys.stderr)
         return 2
-    channel, latest = meta["channel"], times[-1].name
+    channel, latest = meta["channel"], latest_mean.name
     start = averaged_since(case)
     scale = 1.0 / (0.5 * channel["u"] ** 2 * channel["d"])
-    text = (times[-1] / "wallShearStressMean").read_text()
+    text = (latest_mean / "wallShearStressMean").read_text()
     out = {"case": str(case), "cells_around": meta["cells_around"], "time": float(latest), "from": start,
            "note": "C_D viscous on U, D; bins over [-R, R] of x (top, bottom) or y (front, rear)",
            "bodies": {}}

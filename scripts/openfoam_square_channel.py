@@ -39,10 +39,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, binned_integral,  # noqa: E402
-                           centres, control_dict, face_edges, geometric_ratio, header, laminar_fluid,
-                           load_forces, patch_face_centres, patch_values, period_coefficients,
-                           richardson_levels, run_tool, vector_list, wall_shear_mean, write_levels_json)
+from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, binned_integral, centres,  # noqa: E402
+                           control_dict, face_edges, geometric_ratio, header, laminar_fluid,
+                           latest_wall_shear_mean, load_forces, patch_face_centres, patch_values,
+                           period_coefficients, richardson_levels, run_tool, vector_list, wall_shear_mean,
+                           write_levels_json)
 
 PROG = "openfoam_square_channel"
 
@@ -221,14 +222,13 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
     the front and rear from the bottom corner), on U_max and
     on the mean inflow speed (x 9/4) as body_face_forces.py gives them, and the sides' sum against
     the forces function object's mean viscous drag over the same window."""
-    times = sorted((d for d in case.iterdir() if (d / "wallShearStressMean").is_file()),
-                   key=lambda d: float(d.name))
-    if not times:
+    latest_mean = latest_wall_shear_mean(case)
+    if latest_mean is None:
         print(f"{PROG}: error: no wallShearStressMean in {case} (run it with --wall-shear-from)",
               file=sys.stderr)
         return 2
-    latest = times[-1].name
-    tau = patch_values((times[-1] / "wallShearStressMean").read_text(), "square")
+    latest = latest_mean.name
+    tau = patch_values((latest_mean / "wallShearStressMean").read_text(), "square")
     at = patch_face_centres(case, latest, "square", PROG)
     start = averaged_since(case)
     half, tol = 0.5, 1e-6
