@@ -18,6 +18,10 @@ pytest.importorskip("distributed")
 TOY = ["--set", "dp=0.05", "--set", "start.damping_steps=10", "--set", "start.ramp_steps=40",
        "--set", "output.average_window=0.05", "--arch", "cpu"]
 GRID = ["--grid", "re=20,40", "--grid", "t_end=0.1,0.15"]
+# the run that a test interrupts: long enough that its loop (about 3 s per simulated second at toy
+# size) is still going when the test, polling every 0.2 s, has seen its first progress line and
+# signals it (0.6 s, a 2 s loop, sometimes finished first once the suite compiled for start-up)
+LONG_T_END = 2.0
 
 
 def sweep(*args, timeout=240):
@@ -129,11 +133,12 @@ def test_killed_worker_case_reruns(tmp_path):
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                       memory_limit=0) as cluster, Client(cluster) as client:
         proc = subprocess.Popen([sys.executable, "-m", "taichi_sph_apps.cli", "sweep",
-                                 "--grid", "t_end=0.6,0.1", *TOY, "--set", "output.progress_every_s=0.2",
+                                 "--grid", f"t_end={LONG_T_END},0.1", *TOY,
+                                 "--set", "output.progress_every_s=0.2",
                                  "--scheduler", cluster.scheduler_address, "--out", str(out)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
-            long_case = out / "cases" / "t_end=0.6"
+            long_case = out / "cases" / f"t_end={LONG_T_END}"
             workers = set(client.run(os.getpid).values())
             victim = None
             deadline = time.time() + 120
@@ -158,12 +163,12 @@ def test_killed_worker_case_reruns(tmp_path):
     assert attempts(long_case) == 2 and attempts(out / "cases" / "t_end=0.1") == 1
     log = (long_case / "log.txt").read_text()
     summary = json.loads((long_case / "summary.json").read_text())
-    assert summary["status"] == "ok" and summary["sim_time_s"] >= 0.6 - 1e-3
+    assert summary["status"] == "ok" and summary["sim_time_s"] >= LONG_T_END - 1e-3
     # killed in its run loop: the run got SIGTERM, wrote a checkpoint and an "interrupted" summary,
     # and the rescheduled task (once the run had let go of the folder's lock) resumed it
     assert "status      interrupted (SIGTERM" in log and "resuming from its checkpoint" in log
     assert summary["resumed_from_step"] > 0
-    assert "t_end=0.6 ok resumed" in stderr
+    assert f"t_end={LONG_T_END} ok resumed" in stderr
 
 
 def test_validation_cases_run_on_dask_and_are_reused(tmp_path):
@@ -200,7 +205,8 @@ def test_run_stopped_by_sigterm_is_retried(tmp_path):
     out = tmp_path.resolve() / "term"
     case = out / "cases" / "re=20"
     proc = subprocess.Popen([sys.executable, "-m", "taichi_sph_apps.cli", "sweep", "--grid", "re=20", *TOY,
-                             "--set", "t_end=0.6", "--set", "output.progress_every_s=0.2", "--jobs", "1",
+                             "--set", f"t_end={LONG_T_END}", "--set", "output.progress_every_s=0.2",
+                             "--jobs", "1",
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         run = None
