@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_sph.diagnostics import MAX_CD_DRIFT, coefficients, summarise_forces
+from taichi_sph.diagnostics import MAX_CD_DRIFT, coefficients, summarise_forces, wake_shedding
 from taichi_sph.scene import Scene
 from taichi_sph.shapes import inside_any
 from taichi_sph.state import FLUID
@@ -294,24 +294,6 @@ def write_outputs(out: Path, sim, summary: dict) -> None:
     write_json(out / "summary.json", summary)
 
 
-SHEDDING_KEYS = ("st", "st_uncertainty", "shedding_snr", "shedding_frequency_hz", "st_source")
-
-
-def _wake_shedding(bodies: list[dict]) -> dict:
-    """Several bodies: the scene's St is that of the body whose lift oscillates most in the
-    shedding band (``cl_amplitude_band``), among those with a shedding peak. The bodies of one
-    wake shed at one frequency, and a body that does not shed itself can show another's harmonic
-    instead: the tandem pair's upstream cylinder, sheltered 3 D ahead of the one that sheds, has
-    its largest band peak at 3 times the downstream cylinder's shedding (D/dp 10, 2026-12-22).
-    ``st_source`` names the body. One body, or none with a peak: {} (the first body's stands)."""
-    shedding = [b for b in bodies if b.get("st") is not None]
-    if len(bodies) < 2 or not shedding:
-        return {}
-    strongest = max(shedding, key=lambda b: b.get("cl_amplitude_band") or 0.0)
-    return {**{k: strongest[k] for k in SHEDDING_KEYS},
-            "st_source": f"{strongest['name']}'s {strongest['st_source']}"}
-
-
 def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, status: str, reason,
                   monitor: StabilityMonitor | None = None, particle_steps: int | None = None) -> dict:
     window = scene.output.average_window
@@ -320,9 +302,9 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
                                   cl_vortex=_vortex_lift(sim, body, coeffs)),
                **_heave_strouhal(scene, body)}
               for (name, _, coeffs), body in zip(body_coefficients(sim), scene.bodies)]
-    if bodies:   # the top-level coefficients are the first body's; St the wake's (_wake_shedding)
+    if bodies:   # the top-level coefficients are the first body's; St the wake's (wake_shedding)
         forces = {k: v for k, v in bodies[0].items() if k not in ("name", "diameter_m")}
-        forces.update(_wake_shedding(bodies))
+        forces.update(wake_shedding(bodies))
     else:        # no body: an empty history, every coefficient None
         empty = coefficients(sim.force_history(), scene.fluid.rho0, scene.u_ref, scene.l_ref)
         forces = summarise_forces(empty, window, scene.l_ref, scene.u_ref)
@@ -391,7 +373,7 @@ def _device_text(summary: dict) -> str:
 
 def _body_lines(summary: dict, num) -> list[str]:
     """One line per body when there are several (the C_D and C_L lines above are the first's, the
-    St line the wake's: :func:`_wake_shedding`)."""
+    St line the wake's: :func:`taichi_sph.diagnostics.wake_shedding`)."""
     bodies = summary.get("bodies") or []
     if len(bodies) < 2:
         return []

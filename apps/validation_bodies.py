@@ -2,6 +2,8 @@
 exact reference, with the issue's targets (C_D and mean C_L within 5 %, St within 3 %)."""
 from __future__ import annotations
 
+from taichi_sph.diagnostics import half_bin_strouhal, wake_shedding
+
 from . import references as ref
 from .validation_eval import rel
 from .validation_format import DASH, abs_pct, dec, pct, table_head, table_row, wall
@@ -45,10 +47,8 @@ def body_row(case, io: CaseOutputs) -> dict:
     row["bodies"] = [{k: b.get(k) for k in ("name", "cd", "cl_mean", "st", "st_uncertainty")}
                      for b in summary.get("bodies", [])]
     if row["st"] is None:   # several bodies in a run from before the summary's St was the wake's
-        shedding = next((b for b in row["bodies"] if b["st"] is not None), None)   # the one that sheds
-        if shedding is not None:
-            row["st"], row["st_uncertainty"] = shedding["st"], shedding["st_uncertainty"]
-            row["st_source"] = f"{shedding['name']}'s lift"
+        wake = wake_shedding(summary.get("bodies", []))
+        row.update({k: wake[k] for k in ("st", "st_uncertainty", "st_source") if k in wake})
     values, source = _reference(case, summary)
     row["reference"], row["source"] = values, source
     # the St error that the run's averaging window resolves: its St uncertainty (at least half the
@@ -56,8 +56,8 @@ def body_row(case, io: CaseOutputs) -> dict:
     # had one, that half bin from its window (marked: a floor)
     row["st_half_bin_only"] = row.get("st_uncertainty") is None and row.get("st") is not None
     if row["st_half_bin_only"] and summary.get("average_to_s") is not None:
-        window = summary["average_to_s"] - summary["average_from_s"]
-        row["st_uncertainty"] = scene.body.diameter / (2.0 * window * scene.u_ref)
+        row["st_uncertainty"] = half_bin_strouhal(summary["average_to_s"] - summary["average_from_s"],
+                                                  scene.body.diameter, scene.u_ref)
     row["st_resolved"] = rel_uncertainty(row.get("st_uncertainty"), values.get("st"))
     for key, tolerance in TARGETS.items():
         err = rel(row.get(key), values.get(key))

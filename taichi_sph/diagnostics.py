@@ -99,9 +99,34 @@ def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_p
                   for s in (slice(0, half), slice(half, n))]
         if all(h is not None for h in halves):
             spread = 0.5 * abs(halves[0][0] - halves[1][0])
-    df = 0.5 / duration
-    out.update(st=f_peak / to_f, frequency_hz=f_peak, st_uncertainty=max(df, spread) / to_f)
+    out.update(st=f_peak / to_f, frequency_hz=f_peak,
+               st_uncertainty=max(half_bin_strouhal(duration, l_ref, u_ref), spread / to_f))
     return out
+
+
+def half_bin_strouhal(duration: float, l_ref: float, u_ref: float) -> float:
+    """Half the frequency bin of a window of ``duration`` seconds, 1 / (2 T), as a Strouhal number
+    (f D / U): the least St uncertainty that a spectrum of that window can give."""
+    return (0.5 / duration) / (u_ref / l_ref)
+
+
+SHEDDING_KEYS = ("st", "st_uncertainty", "shedding_snr", "shedding_frequency_hz", "st_source")
+
+
+def wake_shedding(bodies: list[dict]) -> dict:
+    """Several bodies' summaries: the scene's St is that of the body whose lift oscillates most in
+    the shedding band (``cl_amplitude_band``), among those with a shedding peak. The bodies of one
+    wake shed at one frequency, and a body that does not shed itself can show another's harmonic
+    instead: the tandem pair's upstream cylinder, sheltered 3 D ahead of the one that sheds, has
+    its largest band peak at 3 times the downstream cylinder's shedding (D/dp 10, 2026-12-22).
+    Returns the :data:`SHEDDING_KEYS` of that body, ``st_source`` naming it; {} for one body or
+    none with a peak (the first body's stands)."""
+    shedding_bodies = [b for b in bodies if b.get("st") is not None]
+    if len(bodies) < 2 or not shedding_bodies:
+        return {}
+    strongest = max(shedding_bodies, key=lambda b: b.get("cl_amplitude_band") or 0.0)
+    return {**{k: strongest.get(k) for k in SHEDDING_KEYS},
+            "st_source": f"{strongest['name']}'s {strongest.get('st_source') or 'lift'}"}
 
 
 def band_amplitude(time: np.ndarray, signal: np.ndarray, l_ref: float, u_ref: float, band=ST_BAND) -> float:

@@ -71,19 +71,19 @@ def test_summary_csv_and_report_list_every_body(tmp_path):
 def test_the_wake_st_of_several_bodies_is_the_strongest_shedder_s():
     """The tandem pair's upstream cylinder shows a harmonic, the downstream one sheds: the scene's
     St is the body's with the largest lift in the shedding band, and says whose it is."""
-    from taichi_sph_apps.headless import SHEDDING_KEYS, _wake_shedding
+    from taichi_sph.diagnostics import SHEDDING_KEYS, wake_shedding
 
     def body(name, st, band):
         return {"name": name, "st": st, "st_uncertainty": 0.01, "shedding_snr": 50.0,
                 "shedding_frequency_hz": None if st is None else 4 * st, "st_source": "lift",
                 "cl_amplitude_band": band}
     upstream, downstream = body("upstream", 0.373, 0.042), body("downstream", 0.125, 0.195)
-    wake = _wake_shedding([upstream, downstream])
+    wake = wake_shedding([upstream, downstream])
     assert wake["st"] == 0.125 and wake["st_source"] == "downstream's lift"
     assert set(wake) == set(SHEDDING_KEYS)
-    assert _wake_shedding([body("a", None, 0.3), body("b", 0.2, 0.01)])["st"] == 0.2   # only b has a peak
-    assert _wake_shedding([body("a", None, 0.3), body("b", None, 0.01)]) == {}
-    assert _wake_shedding([upstream]) == {}   # one body: its own
+    assert wake_shedding([body("a", None, 0.3), body("b", 0.2, 0.01)])["st"] == 0.2   # only b has a peak
+    assert wake_shedding([body("a", None, 0.3), body("b", None, 0.01)]) == {}
+    assert wake_shedding([upstream]) == {}   # one body: its own
 
 
 def test_a_heaving_run_reports_its_forcing_and_draws_from_its_final_state(tmp_path, capsys):
