@@ -26,7 +26,7 @@ fi
 (nvidia-smi -L; nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv) > "$out/gpu.txt" 2>&1
 cat "$out/gpu.txt"
 echo "== 1. equivalence tests, CUDA against the CPU"
-TAICHI_SPH_EQUIV_ARCH=cuda timeout $(( $(left) / 4 )) $py -m pytest -q tests/test_backends.py -m "slow or not slow" -p no:cacheprovider \
+TAICHI_SPH_EQUIV_ARCH=cuda timeout $(( $(left) / 4 )) $py -m pytest -q -o addopts="" tests/test_backends.py -m "slow or not slow" -p no:cacheprovider \
     > "$out/equivalence.log" 2>&1; echo "exit $?" >> "$out/equivalence.log"; tail -n 3 "$out/equivalence.log"
 echo "== 2. size sweep on CUDA (paper scheme), 3. the paper's case"
 timeout $(( $(left) / 3 )) $py -m taichi_sph_apps.cli bench --arch cuda --particles 100000 1000000 4000000 --paper \
