@@ -172,6 +172,14 @@ def reference_for(scene) -> dict | None:
 COMPARED_AS = {"cl_amplitude": "cl_amplitude_band"}
 
 
+def compared_quantity(values: dict, key: str) -> str:
+    """The name of the run's quantity that a reference's ``key`` is compared with (COMPARED_AS):
+    the shedding band's C_L amplitude where ``values`` (a summary or a report row) has one, else
+    ``key`` itself (a run from before the band amplitude was recorded)."""
+    own = COMPARED_AS.get(key)
+    return own if own is not None and values.get(own) is not None else key
+
+
 def compare_with_reference(scene, summary: dict) -> dict | None:
     """The matching reference with the run's error against it, per quantity (None: not comparable),
     and under ``compared_as`` the run's quantity each was compared with (:data:`COMPARED_AS`)."""
@@ -180,8 +188,7 @@ def compare_with_reference(scene, summary: dict) -> dict | None:
         return None
     errors, compared_as = {}, {}
     for key, (low, high) in ref["values"].items():
-        own = COMPARED_AS.get(key)
-        compared_as[key] = own if own is not None and summary.get(own) is not None else key
+        compared_as[key] = compared_quantity(summary, key)
         value = summary.get(compared_as[key])
         errors[key] = None if value is None or low == 0 else _range_error(value, low, high)
     return {**ref, "errors": errors, "compared_as": compared_as}

@@ -48,6 +48,19 @@ ABLATION_QUANTITIES = (("cd", "C_D", "err_cd"), ("st", "St", "err_st"),
                        ("cl_amplitude", "C_L amplitude", "err_cl_amplitude"))
 
 
+def set_cl_amplitude_error(row: dict, reference, like: dict | None = None) -> None:
+    """row["err_cl_amplitude"] against ``reference`` (a clean shedding lift's amplitude), from the
+    run's C_L amplitude in the shedding band where the row has it (references.compared_quantity,
+    as a run's printed comparison does), else from the raw half peak-to-peak, which carries the
+    particle noise above the band; the measure used goes into row["cl_amplitude_compared_as"].
+    With ``like`` (another row compared with this one) both use the band only if both have it."""
+    quantity = ref.compared_quantity(row, "cl_amplitude")
+    if like is not None and ref.compared_quantity(like, "cl_amplitude") != quantity:
+        quantity = "cl_amplitude"
+    row["cl_amplitude_compared_as"] = quantity
+    row["err_cl_amplitude"] = rel(row.get(quantity), reference)
+
+
 def cl_amplitude_reference() -> float:
     """The unbounded C_L amplitude the target is measured against: the middle of its range."""
     lo, hi = ref.UNBOUNDED_CL_AMPLITUDE_RE100
@@ -101,8 +114,9 @@ def _finish_accurate_block(block: dict) -> None:
     from .validation_eval import ladder_richardson
     reference = block["reference"]
     for r in block["levels"]:
-        for key in ("cd_pressure", "cd_viscous", "cl_amplitude"):
+        for key in ("cd_pressure", "cd_viscous"):
             r[f"err_{key}"] = rel(r.get(key), reference.get(key))
+        set_cl_amplitude_error(r, reference.get("cl_amplitude"))
         known = r.get("cd") and r.get("cd_viscous") is not None
         r["viscous_share"] = r["cd_viscous"] / r["cd"] if known else None
     for key in ("cd_pressure", "cd_viscous"):
@@ -257,7 +271,7 @@ def _accurate_unbounded_row(case, io: CaseOutputs) -> dict:
         targets["st"] = _target(row["err_st"], TARGETS["unbounded_st"])
     if row["re"] == CL_AMPLITUDE_RE:
         row["cl_amplitude_ref"] = list(ref.UNBOUNDED_CL_AMPLITUDE_RE100)
-        row["err_cl_amplitude"] = rel(row.get("cl_amplitude"), cl_amplitude_reference())
+        set_cl_amplitude_error(row, cl_amplitude_reference())
         targets["cl_amplitude"] = _target(row["err_cl_amplitude"], TARGETS["unbounded_cl_amplitude"])
     if "wake_length_ref" in row:
         row["err_wake_range"] = range_error(row.get("wake_length"), *row["wake_length_ref"])
@@ -341,14 +355,21 @@ def _ablation(cases, accurate_ladder: dict, io: CaseOutputs) -> dict | None:
         return None
     re_, dp = cases[0].meta["re"], cases[0].meta["dp"]
     levels = accurate_ladder.get(re_, {}).get("levels", [])
-    baseline = next((r for r in levels if abs(r["dp"] - dp) < 1e-12), None)
-    rows = []
+    level = next((r for r in levels if abs(r["dp"] - dp) < 1e-12), None)
+    cl_reference = ref.CHANNEL_FREESLIP[re_].get("cl_amplitude")
+    rows, baseline = [], None
     for case in cases:
         row = channel_row(case, io)
-        row["err_cl_amplitude"] = rel(row.get("cl_amplitude"), ref.CHANNEL_FREESLIP[re_].get("cl_amplitude"))
+        # like for like: the C_L amplitudes of the row and of (a copy of) the baseline in one measure
+        baseline = dict(level) if level else None
+        if baseline:
+            set_cl_amplitude_error(baseline, cl_reference, like=row)
+        set_cl_amplitude_error(row, cl_reference, like=baseline)
         row["switch"] = ABLATION_SWITCHES.get(row["off"], row["off"])
-        for key in ("cd", "st", "cl_amplitude", "wall_time_s"):
+        for key in ("cd", "st", "wall_time_s"):
             row[f"change_{key}"] = rel(row.get(key), baseline.get(key)) if baseline else None
+        measure = row["cl_amplitude_compared_as"]
+        row["change_cl_amplitude"] = rel(row.get(measure), baseline.get(measure)) if baseline else None
         row["verdict"] = ablation_verdict(row, baseline)
         rows.append(row)
     diameter = cases[0].resolved().body.diameter

@@ -5,6 +5,8 @@ included).
 """
 from __future__ import annotations
 
+from taichi_sph.diagnostics import ST_BAND
+
 from . import references as ref
 from .validation_eval_accurate import ABLATION_TIE, CL_AMPLITUDE_RE, TARGETS, cl_amplitude_reference
 from .validation_format import (DASH, abs_pct, count, dec, fraction, num, pass_mark, pct, table_head,
@@ -13,6 +15,22 @@ from .validation_markdown import (analytic_cells, analytic_head, ladder_finest_l
                                   richardson_lines, unfinished_lines)
 
 _YES = {None: DASH, True: "yes", False: "no"}
+
+
+CL_AMPLITUDE_NOTE = (
+    "C_L amplitude: where a reference has one, the run's amplitude in the shedding band (sqrt 2 "
+    f"times the rms of C_L at St {ST_BAND[0]}-{ST_BAND[1]}, what a run's own printed comparison "
+    "uses), '(raw)' where the run's summary has no band amplitude (it predates it): the half "
+    "peak-to-peak of C_L smoothed over D/(4U), which also carries the particle noise above the "
+    "band; without a reference, that raw value (a steady wake's lift noise).")
+
+
+def cl_amplitude_cell(row: dict) -> str:
+    """The C_L amplitude a row's error was computed from (CL_AMPLITUDE_NOTE)."""
+    measure = row.get("cl_amplitude_compared_as", "cl_amplitude")
+    if row.get("err_cl_amplitude") is None:
+        return dec(row.get("cl_amplitude"))
+    return dec(row.get(measure)) + ("" if measure == "cl_amplitude_band" else " (raw)")
 
 
 def _wide_d(data_or_context: dict) -> str:
@@ -29,7 +47,7 @@ def _render_ladder(acc: dict) -> list[str]:
          f"The paper ladder's channel, start and reference ({ref.CHANNEL_FREESLIP_SOURCE}); C_D split into "
          "its pressure and viscous parts, each against the reference's split; C_L amplitude against the "
          f"reference {cl_at}. Target: the finest rung within "
-         f"{100 * TARGETS['finest_vs_richardson']:.0f} % of the Richardson value.", ""]
+         f"{100 * TARGETS['finest_vs_richardson']:.0f} % of the Richardson value. {CL_AMPLITUDE_NOTE}", ""]
     if not acc["ladder"]:
         return L + ["No accurate-scheme ladder cases in this set.", ""]
     for re_, block in acc["ladder"].items():
@@ -43,7 +61,7 @@ def _render_ladder(acc: dict) -> list[str]:
                          dec(r.get("cd"), 4), pct(r["err_cd"]), dec(r.get("cd_pressure")),
                          pct(r["err_cd_pressure"]), dec(r.get("cd_viscous")), pct(r["err_cd_viscous"]),
                          pct(r["err_cd_vs_extrapolated"]), dec(r.get("st"), 4), pct(r["err_st"]),
-                         dec(r.get("cl_amplitude")), pct(r["err_cl_amplitude"]), dec(r.get("wake_length"), 2),
+                         cl_amplitude_cell(r), pct(r["err_cl_amplitude"]), dec(r.get("wake_length"), 2),
                          r["status"]]) for r in block["levels"]]
         L += [""]
         if block.get("richardson_d_over_dp"):
@@ -135,7 +153,7 @@ def _render_unbounded(acc: dict, wide_d: str) -> list[str]:
          f"{100 * TARGETS['unbounded_cd']:.0f} % and L/D within "
          f"{100 * TARGETS['unbounded_wake_length']:.0f} % of the range (error to its nearer end, 0 inside), "
          f"St within {100 * TARGETS['unbounded_st']:.0f} % of the Williamson fit, C_L amplitude within "
-         f"{100 * TARGETS['unbounded_cl_amplitude']:.0f} % of {cl_ref}.", ""]
+         f"{100 * TARGETS['unbounded_cl_amplitude']:.0f} % of {cl_ref}. {CL_AMPLITUDE_NOTE}", ""]
     if not acc["unbounded"]:
         return L + ["No accurate-scheme wide-domain cases in this set.", ""]
     L += table_head(["Re", "D/dp", "C_D", "unbounded C_D", "err", "C_D target", "St", "Williamson", "err",
@@ -146,7 +164,7 @@ def _render_unbounded(acc: dict, wide_d: str) -> list[str]:
         L.append(table_row([
             r["re"], f"{r['d_over_dp']:g}", dec(r.get("cd")), f"{r['cd_range'][0]}–{r['cd_range'][1]}",
             pct(r["err_cd_range"]), pass_mark(t.get("cd")), dec(r.get("st"), 4), dec(r["st_williamson"], 4),
-            pct(r["err_st"]), pass_mark(t.get("st")), dec(r.get("cl_amplitude")),
+            pct(r["err_st"]), pass_mark(t.get("st")), cl_amplitude_cell(r),
             DASH if not cl else f"{cl[0]}–{cl[1]}", pct(r.get("err_cl_amplitude")),
             pass_mark(t.get("cl_amplitude")), dec(r.get("wake_length"), 2),
             DASH if not wl else f"{wl[0]}–{wl[1]}", pct(r.get("err_wake_range")),
@@ -185,15 +203,15 @@ def _render_ablation(acc: dict) -> list[str]:
     L = ["### 6.5 Ablation: each ingredient off in turn", "",
          f"Re {ab['re']} in the free-slip channel at D/dp = {ab['d_over_dp']:g}; the baseline is the ladder "
          f"case `{base.get('case', '–')}` (all ingredients on). Errors against "
-         f"{ref.CHANNEL_FREESLIP_SOURCE}; changes are relative to the baseline.", ""]
+         f"{ref.CHANNEL_FREESLIP_SOURCE}; changes are relative to the baseline. {CL_AMPLITUDE_NOTE}", ""]
     L += table_head(["ingredient off", "what the switch does", "C_D", "err", "change", "St", "err", "change",
                      "C_L amplitude", "err", "change", "wall s", "change", "status"])
     L.append(table_row(["(baseline)", "all on", dec(base.get("cd"), 4), pct(base.get("err_cd")), DASH,
-                        dec(base.get("st"), 4), pct(base.get("err_st")), DASH, dec(base.get("cl_amplitude")),
+                        dec(base.get("st"), 4), pct(base.get("err_st")), DASH, cl_amplitude_cell(base),
                         pct(base.get("err_cl_amplitude")), DASH, wall(base), DASH,
                         base.get("status", "missing")]))
     L += [table_row([r["off"], r["switch"], dec(r.get("cd"), 4), pct(r["err_cd"]), pct(r["change_cd"]),
-                     dec(r.get("st"), 4), pct(r["err_st"]), pct(r["change_st"]), dec(r.get("cl_amplitude")),
+                     dec(r.get("st"), 4), pct(r["err_st"]), pct(r["change_st"]), cl_amplitude_cell(r),
                      pct(r["err_cl_amplitude"]), pct(r["change_cl_amplitude"]), wall(r),
                      pct(r["change_wall_time_s"], 0), r["status"]]) for r in ab["rows"]]
     L += ["", f"Whether each ingredient helps (|error| with it against without it; closer than "

@@ -108,6 +108,34 @@ def test_equal_time_ratio_interpolates_the_paper_ladder(report):
     assert "| 100 | C_D | 6.25 | 158 | 5.0 % | 28.3 % | 0.18 | pass |" in text
 
 
+def test_the_lift_amplitude_is_compared_inside_the_shedding_band_where_the_run_has_one(tmp_path):
+    """As a run's printed comparison (references.COMPARED_AS): the band amplitude where the summary
+    has one, the raw half peak-to-peak (marked "(raw)") where it does not, and an ablation row
+    against its baseline in one measure."""
+    cases = {c.name: c for c in build_cases()}
+    clean = CHANNEL_100["cl_amplitude"]
+    runs = {"accurate_ladder_re100_D6.25": _channel(0.05, 0.01, 0.20, 100.0),   # no band amplitude
+            "accurate_ladder_re100_D12.5": {**_channel(0.02, 0.0, 0.60, 1000.0),
+                                            "cl_amplitude_band": 1.03 * clean},
+            "ablation_no_delta": {**_channel(0.10, 0.0, 0.50, 100.0), "cl_amplitude_band": 0.9 * clean}}
+    results = {}
+    for name, values in runs.items():
+        results[name] = _summary(cases[name], **values)
+        (tmp_path / "cases" / name).mkdir(parents=True)
+        (tmp_path / "cases" / name / "summary.json").write_text(json.dumps(results[name]))
+    data = evaluate(list(cases.values()), results, tmp_path)
+    text = render_report(data, "test machine", "test", False, [])
+    coarse, fine = data["accurate"]["ladder"][100]["levels"][:2]
+    assert fine["cl_amplitude_compared_as"] == "cl_amplitude_band"
+    assert fine["err_cl_amplitude"] == pytest.approx(0.03)
+    assert coarse["cl_amplitude_compared_as"] == "cl_amplitude"
+    assert coarse["err_cl_amplitude"] == pytest.approx(0.20)
+    assert f"| {1.03 * clean:.3f} | +3.0 % |" in text and f"| {1.2 * clean:.3f} (raw) | +20.0 % |" in text
+    delta = next(r for r in data["accurate"]["ablation"]["rows"] if r["off"] == "delta")
+    assert delta["cl_amplitude_compared_as"] == "cl_amplitude"   # the baseline has no band
+    assert delta["change_cl_amplitude"] == pytest.approx(1.5 / 1.2 - 1.0)
+
+
 def test_ablation_change_and_verdicts(report):
     data, text, *_ = report
     rows = {r["off"]: r for r in data["accurate"]["ablation"]["rows"]}
