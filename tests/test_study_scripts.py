@@ -336,3 +336,37 @@ def test_a_graded_row_of_faces_is_rebuilt_from_its_centres_and_integrated_by_bin
     bins = case.binned_integral(edges, values, np.array([-0.5, 0.0, 0.5]))
     assert bins.sum() == pytest.approx(np.sum(values * np.diff(edges)))
     assert bins[0] == pytest.approx(0.05 * 1 + 0.1 * 2 + 0.2 * 3 + 0.15 * 4)
+
+
+def test_rewindow_gives_the_saturated_lift_where_the_stored_window_began_in_its_growth(tmp_path, capsys):
+    """rewindow: a lift at St 0.3 whose amplitude grows linearly to 1.0 by t = 6 s and stays there;
+    the stored 4-10 s window averages part of the growth (band amplitude below 1), the window from
+    6 s gives 1.0 and St 0.3, and their errors against the stored reference ranges; a run without
+    a force history exits 2."""
+    tool = _script("rewindow")
+    t = np.arange(0.0, 10.0, 0.001)
+    f = 0.3 * 1.0 / 0.1                       # St 0.3 with U = 1 m/s, D = 0.1 m: 3 Hz
+    cl = np.minimum(t / 6.0, 1.0) * np.sin(2 * np.pi * f * t)
+    cd = np.where(t < 6.0, 3.0 + 0.05 * t, 3.3)
+    folder = tmp_path / "run"
+    folder.mkdir()
+    reference = {"name": "test", "values": {"cd": [3.19, 3.20], "st": [0.295, 0.305],
+                                            "cl_amplitude": [1.0, 1.0]}}
+    (folder / "summary.json").write_text(json.dumps(
+        {"average_from_s": 4.0, "average_to_s": 9.999, "compared_with": reference,
+         "scene": {"body": {"diameter": 0.1}, "inflow": {"velocity": 1.0}}}))
+    np.savetxt(folder / "forces.csv", np.column_stack([t, 0 * t, 0 * t, cd, cl]), delimiter=",",
+               header="time,fx,fy,cd,cl", comments="")
+    row = tool.rewindow(folder, 6.0)
+    assert row["stored"]["cl_amplitude_band"] < 0.97
+    later = row["later"]
+    assert later["cl_amplitude_band"] == pytest.approx(1.0, abs=0.01)
+    assert later["st"] == pytest.approx(0.3, abs=0.005) and later["errors"]["st"] == 0.0
+    assert later["cd"] == pytest.approx(3.3, abs=1e-9)
+    assert later["errors"]["cd"] == pytest.approx(3.3 / 3.2 - 1)
+    assert abs(later["errors"]["cl_amplitude"]) < 0.01
+    assert tool.main(["--from", "6", str(folder)]) == 0
+    assert "6.0-10.0" in capsys.readouterr().out
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / "summary.json").write_text(json.dumps({"scene": {}}))
+    assert tool.main(["--from", "6", str(tmp_path / "empty")]) == 2

@@ -1,0 +1,108 @@
+"""A stored run's coefficients again over a later averaging window, from its force history.
+
+A run averages over the last ``output.average_window`` seconds. Where that window began before the
+shedding had saturated (the lift still growing), the mean drag and the lift amplitude are
+biased; this script re-summarises forces.csv (or forces.csv.gz) over t >= FROM with the run's own
+diagnostics (taichi_sph.diagnostics: the mean C_D with half its halves' difference and its drift,
+St with its uncertainty, the C_L amplitude in the shedding band) and gives their errors against
+the reference the run was compared with (its summary's ``compared_with``).
+
+    python scripts/rewindow.py --from 7 RUN_DIR [RUN_DIR ...] [--json FILE]
+
+Prints a Markdown table, one row per run: the stored window's values, then the later window's.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from taichi_sph.diagnostics import band_amplitude, drag_drift, shedding
+from taichi_sph_apps.references import _range_error
+from taichi_sph_apps.validation_io import load_forces
+
+
+def window_values(forces: dict, start: float, end: float, l_ref: float, u_ref: float) -> dict:
+    """C_D (mean, half the halves' difference, drift), St (with its uncertainty) and the C_L
+    amplitude in the shedding band over start <= t <= end."""
+    time = forces["time"]
+    sel = (time >= start - 1e-9) & (time <= end + 1e-9)
+    if sel.sum() < 32:
+        raise ValueError(f"fewer than 32 samples in t = {start:g}-{end:g} s")
+    uncertainty, drift = drag_drift(forces["cd"][sel])
+    shed = shedding(time[sel], forces["cl"][sel], l_ref, u_ref)
+    return {"from_s": float(time[sel][0]), "to_s": float(time[sel][-1]),
+            "cd": float(np.mean(forces["cd"][sel])), "cd_uncertainty": uncertainty, "cd_drift": drift,
+            "st": shed["st"], "st_uncertainty": shed["st_uncertainty"],
+            "cl_amplitude_band": band_amplitude(time[sel], forces["cl"][sel], l_ref, u_ref)}
+
+
+def errors(values: dict, reference: dict | None) -> dict:
+    """Relative errors against a summary's ``compared_with`` ranges (nearer end, 0 inside); the C_L
+    amplitude from the band's, as the run's own comparison (references.COMPARED_AS)."""
+    out = {}
+    for key, (low, high) in ((reference or {}).get("values") or {}).items():
+        value = values.get("cl_amplitude_band" if key == "cl_amplitude" else key)
+        out[key] = None if value is None or low == 0 else _range_error(value, low, high)
+    return out
+
+
+def rewindow(folder: Path, start: float) -> dict:
+    summary = json.loads((folder / "summary.json").read_text())
+    forces = load_forces(folder)
+    if forces is None:
+        raise ValueError("no forces.csv or forces.csv.gz")
+    scene = summary["scene"]
+    l_ref, u_ref = scene["body"]["diameter"], scene["inflow"]["velocity"]
+    end = float(forces["time"][-1])
+    stored = window_values(forces, summary["average_from_s"], summary["average_to_s"], l_ref, u_ref)
+    later = window_values(forces, start, end, l_ref, u_ref)
+    reference = summary.get("compared_with")
+    return {"run": str(folder), "reference": (reference or {}).get("name"),
+            "stored": {**stored, "errors": errors(stored, reference)},
+            "later": {**later, "errors": errors(later, reference)}}
+
+
+def _pct(x) -> str:
+    return "–" if x is None else f"{100 * x:+.1f} %"
+
+
+def _num(x, fmt=".4f") -> str:
+    return "–" if x is None else format(x, fmt)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python scripts/rewindow.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("runs", nargs="+", type=Path)
+    p.add_argument("--from", dest="start", type=float, required=True, metavar="T",
+                   help="the later window's start, s (it ends where the record ends)")
+    p.add_argument("--json", type=Path, help="also write the rows as JSON")
+    args = p.parse_args(argv)
+    rows = []
+    for folder in args.runs:
+        try:
+            rows.append(rewindow(folder, args.start))
+        except (OSError, ValueError, KeyError) as exc:
+            print(f"rewindow: error: {folder}: {exc}", file=sys.stderr)
+            return 2
+    print("| run | window s | C_D | err | drift | St | err | C_L band amplitude | err |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        for label in ("stored", "later"):
+            w = r[label]
+            e = w["errors"]
+            print(f"| {r['run'] if label == 'stored' else ''} | {w['from_s']:.1f}-{w['to_s']:.1f} | "
+                  f"{w['cd']:.4f} ± {_num(w['cd_uncertainty'])} | {_pct(e.get('cd'))} | "
+                  f"{_pct(w['cd_drift'])} | "
+                  f"{_num(w['st'])} ± {_num(w['st_uncertainty'])} | {_pct(e.get('st'))} | "
+                  f"{w['cl_amplitude_band']:.3f} | {_pct(e.get('cl_amplitude'))} |")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
