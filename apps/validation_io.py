@@ -158,8 +158,8 @@ class CaseOutputs:
                 "arch": s.get("arch"), "particle_steps_per_second": s.get("particle_steps_per_second"),
                 "active_terms": s.get("active_terms"), **case.meta}
 
-    def coefficients(self, case, keys=("cd", "cd_pressure", "cd_viscous", "st", "cl_amplitude",
-                                       "cl_amplitude_band")) -> dict:
+    def coefficients(self, case, keys=("cd", "cd_pressure", "cd_viscous", "st", "st_uncertainty",
+                                       "cl_amplitude", "cl_amplitude_band")) -> dict:
         """:meth:`base` plus the summary's coefficients when the case finished."""
         row = self.base(case)
         if self.ok(case):

@@ -144,6 +144,13 @@ def _render_equal_time(acc: dict, plots: list[str]) -> list[str]:
     return L + ["", f"How: {et['method']}.", ""]
 
 
+def _st_cell(row: dict) -> str:
+    """St with its uncertainty (half the frequency bin of the window, or the halves' spread) where
+    the run's summary gives one: an error below it is not resolved by the run."""
+    unc = row.get("st_uncertainty")
+    return dec(row.get("st"), 4) + (f" ± {unc:.4f}" if unc is not None and row.get("st") is not None else "")
+
+
 def _render_unbounded(acc: dict, wide_d: str) -> list[str]:
     lo, hi = ref.UNBOUNDED_CL_AMPLITUDE_RE100
     cl_ref = f"{cl_amplitude_reference():g}"
@@ -152,7 +159,8 @@ def _render_unbounded(acc: dict, wide_d: str) -> list[str]:
          f"C_L amplitude at Re {CL_AMPLITUDE_RE} {lo}-{hi} (Park et al. 1998). Targets: C_D within "
          f"{100 * TARGETS['unbounded_cd']:.0f} % and L/D within "
          f"{100 * TARGETS['unbounded_wake_length']:.0f} % of the range (error to its nearer end, 0 inside), "
-         f"St within {100 * TARGETS['unbounded_st']:.0f} % of the Williamson fit, C_L amplitude within "
+         f"St (± its uncertainty, where the run gives one) within {100 * TARGETS['unbounded_st']:.0f} % "
+         "of the Williamson fit, C_L amplitude within "
          f"{100 * TARGETS['unbounded_cl_amplitude']:.0f} % of {cl_ref}. {CL_AMPLITUDE_NOTE}", ""]
     if not acc["unbounded"]:
         return L + ["No accurate-scheme wide-domain cases in this set.", ""]
@@ -163,7 +171,7 @@ def _render_unbounded(acc: dict, wide_d: str) -> list[str]:
         t, wl, cl = r["targets"], r.get("wake_length_ref"), r.get("cl_amplitude_ref")
         L.append(table_row([
             r["re"], f"{r['d_over_dp']:g}", dec(r.get("cd")), f"{r['cd_range'][0]}–{r['cd_range'][1]}",
-            pct(r["err_cd_range"]), pass_mark(t.get("cd")), dec(r.get("st"), 4), dec(r["st_williamson"], 4),
+            pct(r["err_cd_range"]), pass_mark(t.get("cd")), _st_cell(r), dec(r["st_williamson"], 4),
             pct(r["err_st"]), pass_mark(t.get("st")), cl_amplitude_cell(r),
             DASH if not cl else f"{cl[0]}–{cl[1]}", pct(r.get("err_cl_amplitude")),
             pass_mark(t.get("cl_amplitude")), dec(r.get("wake_length"), 2),
