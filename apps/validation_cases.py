@@ -230,11 +230,11 @@ def body_cases() -> list[Case]:
     square in a channel."""
     rotating = str(SCENES / "rotating_cylinder_re100.toml")
     # at alpha = 0.5 the shedding still grows at t = 25 s (docs/bodies.md, the 2.5 s block table),
-    # so that case runs to 45 s and averages over the last 15 s, as its channel's grid solution
-    # averages over 22.5-37.5 s, after its shedding has saturated; at alpha = 1 and 1.5 it is
+    # so that case runs to 60 s and averages over the last 30 s, after its shedding has saturated
+    # (its channel's grid solution averages over 22.5-37.5 s); at alpha = 1 and 1.5 it is
     # saturated from t = 15 s, and they average over 15-45 s: a 10 s window resolves St only to
     # 7 % (half its frequency bin), a 30 s one to 2.4 %, below the 3 % target
-    longer = {0.5: {"t_end": 45.0, "output.average_window": 15.0},
+    longer = {0.5: {"t_end": 60.0, "output.average_window": 30.0},
               1.0: {"t_end": 45.0, "output.average_window": 30.0},
               1.5: {"t_end": 45.0, "output.average_window": 30.0}}
     cases = [Case(f"body_rotating_a{spin:g}", "bodies", rotating, {"body.spin": spin, **longer.get(spin, {})},
