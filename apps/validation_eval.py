@@ -102,8 +102,7 @@ def _paper_table(cases, io: CaseOutputs) -> list[dict]:
     rows = []
     for case in cases:
         re_ = case.meta["re"]
-        row = io.coefficients(case, ("cd", "cd_pressure", "cd_viscous", "st", "cl_amplitude",
-                                      "cl_amplitude_band", "cl_rms"))
+        row = io.coefficients(case, ("cd", "cd_pressure", "cd_viscous", "st", "cl_amplitude", "cl_rms"))
         row.update({"paper_cd": ref.PAPER_SPH_CD.get(re_),
                     "experiment_cd": ref.PAPER_QUOTED_EXPERIMENT_CD.get(re_),
                     "paper_st": ref.PAPER_SPH_ST.get(re_),

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from taichi_sph.diagnostics import band_amplitude, drag_drift, shedding
-from taichi_sph_apps.references import _range_error
+from taichi_sph_apps.references import compared_quantity
+from taichi_sph_apps.validation_eval import range_error
 from taichi_sph_apps.validation_io import load_forces
 
 
@@ -42,12 +43,9 @@ def window_values(forces: dict, start: float, end: float, l_ref: float, u_ref: f
 
 def errors(values: dict, reference: dict | None) -> dict:
     """Relative errors against a summary's ``compared_with`` ranges (nearer end, 0 inside); the C_L
-    amplitude from the band's, as the run's own comparison (references.COMPARED_AS)."""
-    out = {}
-    for key, (low, high) in ((reference or {}).get("values") or {}).items():
-        value = values.get("cl_amplitude_band" if key == "cl_amplitude" else key)
-        out[key] = None if value is None or low == 0 else _range_error(value, low, high)
-    return out
+    amplitude from the band's, as the run's own comparison (references.compared_quantity)."""
+    return {key: None if low == 0 else range_error(values.get(compared_quantity(values, key)), low, high)
+            for key, (low, high) in ((reference or {}).get("values") or {}).items()}
 
 
 def rewindow(folder: Path, start: float) -> dict:
