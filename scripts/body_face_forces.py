@@ -18,6 +18,15 @@ there, by continuity), so a continuum's viscous drag on a square comes from its 
 faces only; a viscous x-force on the front or rear face is the discretisation's (the grid
 solution books one of the same size: scripts/openfoam_square_channel.py wall-shear), and the
 sides' bins show where along them the shear differs.
+
+The surface pressure: the time-mean pressure of the fluid particles in the layer next to the body
+(signed distance from its outline at most --layer dp), binned by the angle about the body's
+centre (5-degree bins, 0 the rear, 180 the front), as C_p = p / (1/2 rho U^2). A weakly
+compressible code's pressure carries a level of its own (its background pressure, the density
+the inflow and outflow settle at), so the profile is compared with another code's after both are
+referred to their own front stagnation pressure (:func:`referenced_profile`); for a circle,
+:func:`quarter_pressure_drag` then integrates each quarter's share of the pressure drag from it,
+which a constant pressure level does not move (the per-side force sums above do move with it).
 """
 from __future__ import annotations
 
@@ -29,6 +38,46 @@ from pathlib import Path
 import numpy as np
 
 SIDES = ("front", "top", "rear", "bottom")
+ANGLE_BIN_DEG = 5.0          # the surface pressure profile's bins (edges at multiples of it)
+STAGNATION_DEG = (170.0, 190.0)   # the front bins whose mean is the profile's reference
+# each quarter's angles (degrees about the centre, 0 the rear) as the sides above assign a circle
+QUARTER_DEG = {"rear": (-45.0, 45.0), "top": (45.0, 135.0), "front": (135.0, 225.0),
+               "bottom": (225.0, 315.0)}
+
+
+def angle_bin(local: np.ndarray) -> np.ndarray:
+    """The 5-degree bin (0 .. 71, bin k over [5k, 5k + 5) degrees from the +x axis,
+    counter-clockwise) of body-frame points."""
+    angle = np.degrees(np.arctan2(local[:, 1], local[:, 0])) % 360.0
+    return np.minimum((angle / ANGLE_BIN_DEG).astype(int), int(360.0 / ANGLE_BIN_DEG) - 1)
+
+
+def bin_centres_deg() -> np.ndarray:
+    return (np.arange(int(360.0 / ANGLE_BIN_DEG)) + 0.5) * ANGLE_BIN_DEG
+
+
+def referenced_profile(cp: np.ndarray) -> np.ndarray:
+    """A 5-degree C_p profile less its front stagnation value (the mean of its bins within
+    STAGNATION_DEG): C_p(theta) - C_p(front), free of the pressure's level."""
+    centres = bin_centres_deg()
+    front = (centres > STAGNATION_DEG[0]) & (centres < STAGNATION_DEG[1])
+    return cp - np.mean(cp[front])
+
+
+def quarter_pressure_drag(cp: np.ndarray) -> dict:
+    """Each quarter's share of a circle's pressure C_D from its C_p profile (5-degree bins):
+    C_D,p = -(1/2) integral of C_p cos(theta) d theta (the force -p n R d theta on U^2 D / 2),
+    bin by bin; the quarters' sum is the pressure C_D, which a constant in C_p leaves alone."""
+    centres = np.radians(bin_centres_deg())
+    step = np.radians(ANGLE_BIN_DEG)
+    share = -0.5 * cp * (np.sin(centres + 0.5 * step) - np.sin(centres - 0.5 * step))
+    angle = bin_centres_deg()
+    out = {}
+    for side, (lo, hi) in QUARTER_DEG.items():
+        on = ((angle - lo) % 360.0) < (hi - lo)
+        out[side] = float(share[on].sum())
+    out["all"] = float(share.sum())
+    return out
 
 
 def side_of(local: np.ndarray, half_x: float, half_y: float) -> np.ndarray:
@@ -46,7 +95,8 @@ def bin_along(x: np.ndarray, half: float, bins: int) -> np.ndarray:
 class FaceSums:
     """The running per-side sums of one body's pressure and viscous force (x, y)."""
 
-    def __init__(self, body, body_index: int, start: float, scale: float, bins: int = 10):
+    def __init__(self, body, body_index: int, start: float, scale: float, bins: int = 10,
+                 layer: float = 0.0, cp_scale: float = 0.0):
         from taichi_sph.shapes import body_shape
         self.shape = body_shape(body)
         self.half = np.max(np.abs(self.shape.to_local(self.shape.outline())), axis=0)
@@ -56,6 +106,11 @@ class FaceSums:
         # the sides' and the body's sums are its sums over bins and sides
         self.along = np.zeros((4, bins, 4))
         self.samples = 0
+        # the surface pressure: per 5-degree bin, the sum of p and the count of the particles in the
+        # layer (signed distance <= layer), over the samples; none where layer is 0
+        self.layer, self.cp_scale = layer, cp_scale
+        self.p_sum = np.zeros(int(360.0 / ANGLE_BIN_DEG))
+        self.p_count = np.zeros(int(360.0 / ANGLE_BIN_DEG))
 
     def add(self, sim) -> None:
         if sim.time < self.start:
@@ -74,7 +129,17 @@ class FaceSums:
             axis = 0 if s in (1, 3) else 1
             b = bin_along(local[on, axis], self.half[axis], self.bins)
             np.add.at(self.along[s], b, force[fluid][on])
+        if self.layer > 0.0:
+            self._add_surface_pressure(sim, x, kind == FLUID, n)
         self.samples += 1
+
+    def _add_surface_pressure(self, sim, x, fluid, n) -> None:
+        near = fluid & (self.shape.signed_distance(x) <= self.layer)
+        rho = sim.state.p.rho.to_numpy()[:n][near]
+        pressure = sim.state.p_over_rho2.to_numpy()[:n][near] * rho * rho
+        k = angle_bin(self.shape.to_local(x[near]))
+        np.add.at(self.p_sum, k, pressure)
+        np.add.at(self.p_count, k, 1.0)
 
     def table(self) -> dict:
         if not self.samples:
@@ -93,6 +158,23 @@ class FaceSums:
                         **{side: {"cd_viscous": list(along[s, :, 2]), "cd_pressure": list(along[s, :, 0])}
                            for s, side in enumerate(SIDES)}}
         out["samples"] = self.samples
+        if self.layer > 0.0:
+            out["surface_pressure"] = self.surface_pressure()
+        return out
+
+    def surface_pressure(self) -> dict:
+        """The profile's bins: C_p, C_p less its front value, and the particle samples in each;
+        for a circle each quarter's pressure C_D from the referenced profile."""
+        if np.any(self.p_count == 0):
+            return {"status": f"{int(np.sum(self.p_count == 0))} angle bins had no particle in the layer"}
+        cp = self.p_sum / self.p_count * self.cp_scale
+        rel = referenced_profile(cp)
+        out = {"angle_deg": list(bin_centres_deg()), "cp": list(cp), "cp_minus_front": list(rel),
+               "samples": list(self.p_count), "layer_m": self.layer,
+               "note": "fluid particles within layer_m of the outline; angle about the centre, 0 the rear"}
+        from taichi_sph.shapes import Circle
+        if isinstance(self.shape, Circle):
+            out["quarter_cd_pressure"] = quarter_pressure_drag(rel)
         return out
 
 
@@ -104,6 +186,8 @@ def main(argv=None) -> int:
     parser.add_argument("--every", type=int, default=20, help="sample every this many steps")
     parser.add_argument("--body", type=int, default=0, help="which body (0 the first)")
     parser.add_argument("--bins", type=int, default=10, help="bins along the top and bottom sides")
+    parser.add_argument("--layer", type=float, default=1.0,
+                        help="the surface pressure's layer next to the body [dp]; 0 leaves it out")
     parser.add_argument("--arch", default="cpu")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--out", type=Path, default=None,
@@ -122,7 +206,10 @@ def main(argv=None) -> int:
     scale = 1.0 / (0.5 * scene.fluid.rho0 * scene.u_ref ** 2 * scene.bodies[args.body].diameter)
     if args.bins < 1:
         parser.error(f"--bins {args.bins}: needs at least 1")
-    sums = FaceSums(scene.bodies[args.body], args.body, args.start, scale, args.bins)
+    if args.layer < 0.0:
+        parser.error(f"--layer {args.layer}: needs 0 or more")
+    sums = FaceSums(scene.bodies[args.body], args.body, args.start, scale, args.bins,
+                    layer=args.layer * scene.dp, cp_scale=1.0 / (0.5 * scene.fluid.rho0 * scene.u_ref ** 2))
     summary = taichi_sph.run(scene, callback=sums.add, every=args.every, out=args.out)
     table = sums.table()
     bodies = summary.get("bodies") or []
@@ -143,6 +230,13 @@ def main(argv=None) -> int:
             print(f"| {e[k]:+.2f} to {e[k + 1]:+.2f} | "
                   + " | ".join(f"{a[n]['cd_viscous'][k]:.4f}" for n in ("top", "bottom", "front", "rear"))
                   + " |")
+    profile = table.get("surface_pressure", {})
+    if "quarter_cd_pressure" in profile:
+        q = profile["quarter_cd_pressure"]
+        print("\nPressure C_D by quarter from the surface pressure referred to the front stagnation value: "
+              + ", ".join(f"{side} {q[side]:+.4f}" for side in SIDES) + f"; all {q['all']:+.4f}")
+    elif "status" in profile:
+        print(f"\nsurface pressure: {profile['status']}")
     if args.json is not None:
         run = {**{k: run.get(k) for k in ("cd", "cd_pressure", "cd_viscous", "st")},
                "status": summary.get("status")}

@@ -33,8 +33,8 @@ def geometric_ratio(length: float, first: float, n: int) -> float:
     lo, hi = (1.0 + 1e-12, 2.0) if first * n < length else (1e-3, 1.0 - 1e-12)
     for _ in range(200):
         q = 0.5 * (lo + hi)
-        total = first * (q ** n - 1.0) / (q - 1.0)
-        if (total > length) == (q > 1.0):
+        total = first * (q ** n - 1.0) / (q - 1.0)   # increases with q on either side of 1
+        if total > length:
             hi = q
         else:
             lo = q
@@ -44,7 +44,9 @@ def geometric_ratio(length: float, first: float, n: int) -> float:
 def wall_shear_mean(patch: str, start: float) -> str:
     """Function objects for `control_dict`'s ``extra``: the wall shear stress on ``patch`` every
     step (OpenFOAM's wallShearStress, -(n . R_eff) with n out of the fluid) and its running time
-    mean from t = ``start`` (fieldAverage), written as wallShearStressMean at each write time."""
+    mean from t = ``start`` (fieldAverage), written as wallShearStressMean at each write time,
+    and the pressure's running mean from the same time (pMean: its boundary values are the
+    surface pressure)."""
     return f"""    wallShear
     {{
         type wallShearStress;
@@ -58,7 +60,8 @@ def wall_shear_mean(patch: str, start: float) -> str:
         libs ("libfieldFunctionObjects.so");
         timeStart {start:g};
         writeControl writeTime;
-        fields ( wallShearStress {{ mean on; prime2Mean off; base time; }} );
+        fields ( wallShearStress {{ mean on; prime2Mean off; base time; }}
+                 p {{ mean on; prime2Mean off; base time; }} );
     }}
 """
 
@@ -176,6 +179,17 @@ def read_vectors(text: str) -> np.ndarray:
     return out
 
 
+def read_scalars(text: str) -> np.ndarray:
+    """The first `N ( a b ... )` list of numbers in text (a nonuniform List<scalar>)."""
+    m = re.search(r"(\d+)\s*\(([^()]*)\)\s*;", text, re.S)
+    if m is None:
+        raise ValueError("no scalar list found")
+    out = np.array([float(x) for x in m.group(2).split()])
+    if len(out) != int(m.group(1)):
+        raise ValueError("scalar list length mismatch")
+    return out
+
+
 def run_tool(cmd: list[str], case: Path, log: str, prog: str) -> None:
     """Run an OpenFOAM tool on case, its output in case/log; a failure exits with one line."""
     env = {"WM_PROJECT_DIR": FOAM_DIR, **os.environ}
@@ -200,6 +214,13 @@ def patch_values(text: str, patch: str) -> np.ndarray:
     start = text.index("boundaryField")
     block = text[text.index(patch, start):]
     return read_vectors(block[block.index("value"):])
+
+
+def patch_scalars(text: str, patch: str) -> np.ndarray:
+    """The value list of ``patch`` in the boundaryField of an ASCII scalar field file's text."""
+    start = text.index("boundaryField")
+    block = text[text.index(patch, start):]
+    return read_scalars(block[block.index("value"):])
 
 
 def centres(case: Path, prog: str) -> tuple[np.ndarray, np.ndarray]:

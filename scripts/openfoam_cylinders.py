@@ -12,11 +12,13 @@ code (OpenFOAM v1912, Debian's package `openfoam`), as ../shared/reference was.
     python scripts/openfoam_cylinders.py wall-shear OUT [--bins 10] [--json FILE]
 
 What is taken from the scene: the channel (length, width; side walls free-slip -> OpenFOAM `slip`,
-no-slip -> `noSlip`), the uniform inflow speed U at x = 0 (p = 0 and inletOutlet velocity at
-x = length), the viscosity (nu = U D / Re), and every body, which must be a circle; all bodies
-on one line across the stream (the same centre y), each spinning at its own omega = 2 U alpha / D
-(counter-clockwise for alpha > 0; OpenFOAM's `rotatingWallVelocity`). The prescribed spin is
-applied from t = 0 (the SPH scene ramps it in; only the window after the start-up is compared).
+no-slip -> `noSlip`), the inflow at x = 0 (uniform U, or with `inflow.profile = "parabolic"` the
+plane-Poiseuille profile 6 U y (W - y) / W^2 of mean U, as the SPH inflow's; p = 0 and
+inletOutlet velocity at x = length), the viscosity (nu = U D / Re), and every body, which must
+be a circle; all bodies on one line across the stream (the same centre y), each spinning at its
+own omega = 2 U alpha / D (counter-clockwise for alpha > 0; OpenFOAM's `rotatingWallVelocity`).
+The prescribed spin is applied from t = 0 (the SPH scene ramps it in; only the window after the
+start-up is compared).
 
 The mesh: around each cylinder a square box of half-side b (1.5 D, or half the gap to the next
 cylinder when that is less) cut into four O-grid blocks, the circle's quarter arcs against the
@@ -35,7 +37,10 @@ Richardson extrapolation and observed order over the three finest levels.
 bottom: the quarter around each axis, as scripts/body_face_forces.py assigns a circle's
 particles) and in --bins bins along each quarter (x for the top and bottom, y for the front and
 rear, over [-R, R]), to set beside body_face_forces.py's, and checks their sum against the
-forces function object's viscous drag.
+forces function object's viscous drag. It also gives the time-mean surface pressure in
+body_face_forces.py's 5-degree bins (C_p on 1/2 U^2, and less its front stagnation value) and each
+quarter's share of the pressure drag from it, the comparison that a weakly compressible code's
+own pressure level does not spoil (see body_face_forces.py).
 """
 from __future__ import annotations
 
@@ -49,10 +54,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from body_face_forces import SIDES, bin_along, side_of  # noqa: E402
-from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, centres, control_dict,  # noqa: E402
+from body_face_forces import (ANGLE_BIN_DEG, SIDES, bin_along, bin_centres_deg,  # noqa: E402
+                              quarter_pressure_drag, referenced_profile, side_of)
+from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, binned_integral, centres,  # noqa: E402
+                           control_dict,
                            face_edges, geometric_ratio, header, laminar_fluid, latest_wall_shear_mean,
-                           load_forces, patch_face_centres, patch_values, period_coefficients,
+                           load_forces, patch_face_centres, patch_scalars, patch_values, period_coefficients,
                            richardson_levels, run_tool, steady_coefficients, vector_list, wall_shear_mean,
                            write_levels_json)
 
@@ -71,8 +78,8 @@ class CaseError(ValueError):
 
 def channel_from_scene(scene) -> dict:
     """The channel's geometry, flow and bodies from a loaded taichi_sph Scene."""
-    if scene.inflow.profile != "uniform" or scene.domain.periodic_x:
-        raise CaseError(f"needs a uniform inflow, not {scene.inflow.profile!r}")
+    if scene.inflow.profile not in ("uniform", "parabolic") or scene.domain.periodic_x:
+        raise CaseError(f"needs a uniform or parabolic inflow, not {scene.inflow.profile!r}")
     if scene.domain.side_walls not in ("free_slip", "no_slip"):
         raise CaseError(f"side walls {scene.domain.side_walls!r}: only free_slip or no_slip")
     bodies = []
@@ -90,6 +97,7 @@ def channel_from_scene(scene) -> dict:
     bodies.sort(key=lambda b: b["x"])
     return {"length": scene.domain.length, "width": scene.domain.width,
             "walls": scene.domain.side_walls, "u": scene.u_ref, "nu": scene.viscosity,
+            "profile": scene.inflow.profile,
             "d": bodies[0]["d"], "yc": bodies[0]["y"], "bodies": bodies}
 
 
@@ -234,14 +242,26 @@ def block_mesh_dict(channel: dict, n_around: int) -> str:
             + "\n);\n\nboundary\n(\n" + boundary + ");\n")
 
 
-def write_fields(case: Path, channel: dict, cells: np.ndarray) -> None:
-    """U: the inflow speed everywhere, with a small transverse kick behind the last cylinder (off
-    the mirror symmetry: it sheds sooner; the kick leaves the channel long before the window);
-    p = 0."""
+def inflow_speed(channel: dict, y: np.ndarray) -> np.ndarray:
+    """u(y) at the inlet: U, or the parabola 6 U y (W - y) / W^2 (taichi_sph.open_boundaries')."""
+    u, width = channel["u"], channel["width"]
+    if channel.get("profile", "uniform") == "parabolic":
+        return 6.0 * u * y * (width - y) / width ** 2
+    return np.full(len(y), u)
+
+
+def write_fields(case: Path, channel: dict, cells: np.ndarray, inlet: np.ndarray) -> None:
+    """U: the inflow's u(y) everywhere (at the ``inlet`` face centres on the inlet), with a small
+    transverse kick behind the last cylinder (off the mirror symmetry: it sheds sooner; the kick
+    leaves the channel long before the window); p = 0."""
     u, d, yc = channel["u"], channel["d"], channel["yc"]
     last = channel["bodies"][-1]
     kick = 0.1 * u * np.exp(-(((cells[:, 0] - last["x"] - 2 * d) / d) ** 2 + ((cells[:, 1] - yc) / d) ** 2))
-    velocity = np.column_stack([np.full(len(cells), u), kick])
+    velocity = np.column_stack([inflow_speed(channel, cells[:, 1]), kick])
+    if channel.get("profile", "uniform") == "parabolic":
+        inlet_u = vector_list(np.column_stack([inflow_speed(channel, inlet[:, 1]), np.zeros(len(inlet))]))
+    else:
+        inlet_u = f"uniform ({u:.10g} 0 0)"
     walls = "slip" if channel["walls"] == "free_slip" else "noSlip"
     cylinders_u = "".join(
         f"    {b['name']} {{ type noSlip; }}\n" if b["omega"] == 0.0 else
@@ -251,7 +271,7 @@ def write_fields(case: Path, channel: dict, cells: np.ndarray) -> None:
     (case / "0" / "U").write_text(
         header("volVectorField", "U", "0") + "dimensions [0 1 -1 0 0 0 0];\n"
         + "internalField " + vector_list(velocity) + ";\n" + "boundaryField\n{\n"
-        + f"    inlet {{ type fixedValue; value uniform ({u:.10g} 0 0); }}\n"
+        + f"    inlet {{ type fixedValue; value {inlet_u}; }}\n"
         + f"    outlet {{ type inletOutlet; inletValue uniform (0 0 0); value uniform ({u:.10g} 0 0); }}\n"
         + f"    walls {{ type {walls}; }}\n" + cylinders_u + "    frontAndBack { type empty; }\n}\n")
     (case / "0" / "p").write_text(
@@ -292,7 +312,7 @@ def run(scene_path: Path, overrides: dict, case: Path, n_around: int, t_end: flo
     if fresh:
         run_tool(["blockMesh"], case, "blockMesh.log", PROG)
         run_tool(["checkMesh"], case, "checkMesh.log", PROG)
-        write_fields(case, channel, centres(case, PROG)[0])
+        write_fields(case, channel, *centres(case, PROG))
     run_tool(["pimpleFoam"], case, "pimpleFoam.log", PROG)
 
 
@@ -342,6 +362,29 @@ def quarter_drag(tau: np.ndarray, at: np.ndarray, centre: tuple[float, float], r
     return out
 
 
+def surface_pressure(p: np.ndarray, at: np.ndarray, centre: tuple[float, float], cp_scale: float) -> dict:
+    """One circle's time-mean C_p = p / (1/2 U^2) in body_face_forces.py's 5-degree bins (the
+    faces' mean in each, weighted by the arc each face has in it), the same less its front
+    stagnation value, and each quarter's share of the pressure C_D from that
+    (body_face_forces.quarter_pressure_drag); p on faces centred at ``at``."""
+    local = at[:, :2] - np.asarray(centre)
+    start = -135.0   # an O-grid corner: a face edge, and a multiple of the bins' width
+    angle = (np.degrees(np.arctan2(local[:, 1], local[:, 0])) - start) % 360.0 + start
+    order = np.argsort(angle)
+    edges = face_edges(start, angle[order])
+    if abs(edges[-1] - (start + 360.0)) > 1e-3:
+        raise ValueError(f"the faces do not tile the circle (last edge {edges[-1]:.4f} deg)")
+    bin_edges = np.arange(start, start + 360.0 + 0.5 * ANGLE_BIN_DEG, ANGLE_BIN_DEG)
+    per_bin = binned_integral(edges, p[order] * cp_scale, bin_edges) / ANGLE_BIN_DEG
+    # bin j starts at start + 5 j degrees: put it where body_face_forces' bins (from 0) have it
+    cp = np.roll(per_bin, int(round(start / ANGLE_BIN_DEG)) % len(per_bin))
+    rel = referenced_profile(cp)
+    return {"angle_deg": list(bin_centres_deg()), "cp": list(cp), "cp_minus_front": list(rel),
+            "quarter_cd_pressure": quarter_pressure_drag(rel),
+            "note": "time-mean p on the cylinder's faces (pMean), on 1/2 U^2; angle about the centre, "
+                    "0 the rear"}
+
+
 def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
     """Each cylinder's time-mean viscous C_D per quarter and along it, from the wall shear stress
     that `run --wall-shear-from` averaged, against the forces function object's over the window."""
@@ -369,12 +412,24 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
         forces = load_forces(case, f"forces_{name}")
         window = forces["t"] >= start
         sides["forces_function_object"] = float(np.mean(forces["fx_v"][window]) * scale)
+        sides["forces_function_object_pressure"] = float(np.mean(forces["fx_p"][window]) * scale)
+        if (latest_mean / "pMean").is_file():
+            sides["surface_pressure"] = surface_pressure(
+                patch_scalars((latest_mean / "pMean").read_text(), name),
+                patch_face_centres(case, latest, name, PROG),
+                (body["x"], channel["yc"]), 1.0 / (0.5 * channel["u"] ** 2))
         out["bodies"][name] = sides
         print(f"{name}: time-mean wall shear over t = {start:g}-{latest} s, viscous C_D on U and D")
         for side in SIDES:
             print(f"  {side:6s} {sides[side]['cd_viscous']:+.4f}")
         print(f"  sum    {sides['all']:+.4f}; the forces function object's mean over the window "
               f"{sides['forces_function_object']:+.4f}")
+        if "surface_pressure" in sides:
+            q = sides["surface_pressure"]["quarter_cd_pressure"]
+            print("  pressure C_D by quarter from the surface pressure referred to the front stagnation "
+                  "value: " + ", ".join(f"{side} {q[side]:+.4f}" for side in SIDES)
+                  + f"; all {q['all']:+.4f} (the forces function object's "
+                  f"{sides['forces_function_object_pressure']:+.4f})")
         print("\n| x or y / R | top | bottom | front | rear |\n|---|---|---|---|---|")
         edges = np.linspace(-1.0, 1.0, bins + 1)
         for k in range(bins):

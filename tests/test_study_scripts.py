@@ -129,7 +129,11 @@ def test_the_openfoam_square_channel_mesh_family_refines_every_block_alike():
     q = of.geometric_ratio(12.0, 0.05, 40)
     assert 0.05 * (q ** 40 - 1) / (q - 1) == pytest.approx(12.0, rel=1e-9) and q > 1
     assert of.geometric_ratio(1.0, 0.1, 10) == 1.0
-    assert of.geometric_ratio(1.0, 0.2, 10) < 1.0
+    # shrinking cells (q < 1) fill the block too: the bisection once ran away to q = 1e-3 there
+    # (a side block of the 2D-2 channel got cells of zero volume)
+    for length, first, n in ((1.0, 0.2, 10), (0.06, 0.0125, 5)):
+        q = of.geometric_ratio(length, first, n)
+        assert q < 1.0 and first * (q ** n - 1) / (q - 1) == pytest.approx(length, rel=1e-9)
 
     def cells_and_gradings(text):
         blocks = re.findall(r"hex \([\d ]+\) \((\d+) (\d+) 1\) "
@@ -188,8 +192,9 @@ def test_the_openfoam_square_channel_coefficients_come_from_whole_lift_periods(t
 
 def test_the_openfoam_cylinders_case_is_the_scene_s_channel_and_refuses_what_it_cannot_mesh():
     """scripts/openfoam_cylinders.py: the tandem and rotating scenes' channel, bodies and spin
-    (omega = 2 U alpha / D, counter-clockwise) come from the scene; a square body, a parabolic
-    inflow, bodies off one line or a box that leaves the channel are refused with CaseError."""
+    (omega = 2 U alpha / D, counter-clockwise) come from the scene, and the 2D-2 benchmark's
+    parabolic inflow; a square body, no inflow, bodies off one line or a box that leaves the
+    channel are refused with CaseError."""
     of = _script("openfoam_cylinders")
     tandem = of.channel_from_scene(load_scene(SCENES / "tandem_cylinders_re100.toml"))
     assert [b["name"] for b in tandem["bodies"]] == ["upstream", "downstream"]
@@ -197,11 +202,13 @@ def test_the_openfoam_cylinders_case_is_the_scene_s_channel_and_refuses_what_it_
     assert tandem["nu"] == pytest.approx(1.0 * 0.25 / 100.0)
     spinning = of.channel_from_scene(load_scene(SCENES / "rotating_cylinder_re100.toml", {"body.spin": 1.5}))
     assert spinning["bodies"][0]["omega"] == pytest.approx(2 * 1.0 * 1.5 / 0.25)
+    benchmark = of.channel_from_scene(load_scene(SCENES / "schafer_turek_2d2.toml"))
+    assert benchmark["profile"] == "parabolic" and benchmark["walls"] == "no_slip"
+    assert tandem["profile"] == "uniform"
     with pytest.raises(of.CaseError, match="only circles"):
-        square = load_scene(SCENES / "square_cylinder_channel.toml", {"inflow.profile": "uniform"})
-        of.channel_from_scene(square)
-    with pytest.raises(of.CaseError, match="uniform inflow"):
         of.channel_from_scene(load_scene(SCENES / "square_cylinder_channel.toml"))
+    with pytest.raises(of.CaseError, match="uniform or parabolic inflow"):
+        of.channel_from_scene(load_scene(SCENES / "schafer_turek_2d2.toml", {"inflow.profile": "none"}))
     with pytest.raises(of.CaseError, match="one centre y"):
         of.channel_from_scene(load_scene(SCENES / "tandem_cylinders_re100.toml", {"body[2].center_y": 2.5}))
     with pytest.raises(of.CaseError, match="does not fit"):
@@ -290,6 +297,69 @@ def test_the_openfoam_cylinders_wall_shear_is_split_by_quarter_from_the_face_cho
     assert top["front"]["along"][:5] == [0.0] * 5 and top["front"]["cd_viscous"] == pytest.approx(total / 8)
     with pytest.raises(ValueError, match="do not tile"):
         of.quarter_drag(tau[1:], at[1:], centre, radius, scale=1.0, bins=10)
+
+
+def test_the_openfoam_cylinders_inflow_is_the_scene_s_profile(tmp_path):
+    """write_fields: the 2D-2 channel's inlet carries 6 U y (W - y) / W^2 at its face centres (mean
+    U, 1.5 U on the centre line, 0 at the walls) and the cells start from the same profile; a
+    uniform inflow's inlet is one value."""
+    of = _script("openfoam_cylinders")
+    channel = of.channel_from_scene(load_scene(SCENES / "schafer_turek_2d2.toml"))
+    width = channel["width"]
+    y = np.linspace(0.0, width, 2001)
+    u = of.inflow_speed(channel, y)
+    assert np.trapezoid(u, y) / width == pytest.approx(channel["u"], rel=1e-6)
+    assert u.max() == pytest.approx(1.5 * channel["u"], rel=1e-6) and u[0] == u[-1] == 0.0
+    (tmp_path / "0").mkdir()
+    faces = np.column_stack([np.zeros(4), (np.arange(4) + 0.5) * width / 4, np.full(4, 0.5)])
+    cells = np.column_stack([np.full(3, 1.5), [0.1, 0.2, 0.3], np.full(3, 0.5)])
+    of.write_fields(tmp_path, channel, cells, faces)
+    text = (tmp_path / "0" / "U").read_text()
+    inlet = text[text.index("inlet {"):text.index("outlet {")]
+    speeds = [float(a) for a in re.findall(r"\(([-0-9.e+]+) 0 0\)", inlet)]
+    assert speeds == pytest.approx(list(of.inflow_speed(channel, faces[:, 1])), rel=1e-7)
+    assert speeds[0] == pytest.approx(6 * 0.125 * 0.875, rel=1e-7)
+    uniform = {**channel, "profile": "uniform"}
+    of.write_fields(tmp_path, uniform, cells, faces)
+    assert "inlet { type fixedValue; value uniform (1 0 0); }" in (tmp_path / "0" / "U").read_text()
+
+
+def test_the_surface_pressure_profile_gives_each_quarter_its_pressure_drag():
+    """body_face_forces' 5-degree C_p profile and openfoam_cylinders.surface_pressure (faces at
+    mid-angle tiling a circle from -135 degrees): C_p = cos(theta) gives the bins the face mean,
+    a pressure C_D of -pi/2 (the exact -1/2 integral of cos^2) and each quarter its exact share
+    of the profile less its front value; adding a constant to C_p (a weakly compressible code's
+    pressure level) moves no quarter once the profile is referred to its front value."""
+    faces = _script("body_face_forces")
+    of = _script("openfoam_cylinders")
+    n, radius, centre = 192, 0.05, (0.2, 0.2)
+    mid = -0.75 * np.pi + (np.arange(n) + 0.5) * 2 * np.pi / n
+    at = np.stack([centre[0] + radius * np.cos(mid), centre[1] + radius * np.sin(mid), 0 * mid], axis=1)
+    for level in (0.0, 7.5):
+        out = of.surface_pressure(2.0 * (np.cos(mid) + level), at, centre, cp_scale=0.5)
+        theta = np.radians(np.array(out["angle_deg"]))
+        half = np.radians(2.5)
+        exact_bin_mean = (np.sin(theta + half) - np.sin(theta - half)) / (2 * half)
+        assert out["cp"] == pytest.approx(list(exact_bin_mean + level), abs=3e-3)   # faces of 1.9 deg
+        q = out["quarter_cd_pressure"]
+        # -1/2 the integral of (cos - c_front) cos over each quarter: pi/4 +- 1/2 of cos^2, and
+        # -+ sqrt 2 of cos on the front and rear (0 on the top and bottom)
+        c_front = out["cp"][0] - out["cp_minus_front"][0] - level
+        assert c_front == pytest.approx(-1.0, abs=0.01)
+        assert q["front"] == pytest.approx(-0.5 * (np.pi / 4 + 0.5 + np.sqrt(2) * c_front), abs=2e-3)
+        assert q["rear"] == pytest.approx(-0.5 * (np.pi / 4 + 0.5 - np.sqrt(2) * c_front), abs=2e-3)
+        for side in ("top", "bottom"):
+            assert q[side] == pytest.approx(-0.5 * (np.pi / 4 - 0.5), abs=2e-3)
+        assert q["all"] == pytest.approx(-np.pi / 2, rel=2e-3)
+        if level == 0.0:
+            unlevelled = q
+        else:
+            assert q == pytest.approx(unlevelled, abs=1e-9)
+    # the particle side bins a point by its angle about the centre, 0 the rear (+x)
+    local = np.array([[1.0, 0.01], [-1.0, 0.01], [-1.0, -0.01], [0.0, 1.0]])
+    assert faces.angle_bin(local).tolist() == [0, 35, 36, 18]
+    with pytest.raises(ValueError, match="do not tile"):
+        of.surface_pressure(np.cos(mid[1:]), at[1:], centre, cp_scale=1.0)
 
 
 def test_body_face_forces_gives_each_particle_the_side_it_faces():
