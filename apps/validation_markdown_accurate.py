@@ -60,7 +60,7 @@ def _render_ladder(acc: dict) -> list[str]:
         L += [table_row([f"{r['d_over_dp']:g}", count(r["particles"]), count(r["steps"]), wall(r),
                          dec(r.get("cd"), 4), pct(r["err_cd"]), dec(r.get("cd_pressure")),
                          pct(r["err_cd_pressure"]), dec(r.get("cd_viscous")), pct(r["err_cd_viscous"]),
-                         pct(r["err_cd_vs_extrapolated"]), dec(r.get("st"), 4), pct(r["err_st"]),
+                         pct(r["err_cd_vs_extrapolated"]), _st_cell(r), pct(r["err_st"]),
                          cl_amplitude_cell(r), pct(r["err_cl_amplitude"]), dec(r.get("wake_length"), 2),
                          r["status"]]) for r in block["levels"]]
         L += [""]
@@ -215,11 +215,11 @@ def _render_ablation(acc: dict) -> list[str]:
     L += table_head(["ingredient off", "what the switch does", "C_D", "err", "change", "St", "err", "change",
                      "C_L amplitude", "err", "change", "wall s", "change", "status"])
     L.append(table_row(["(baseline)", "all on", dec(base.get("cd"), 4), pct(base.get("err_cd")), DASH,
-                        dec(base.get("st"), 4), pct(base.get("err_st")), DASH, cl_amplitude_cell(base),
+                        _st_cell(base), pct(base.get("err_st")), DASH, cl_amplitude_cell(base),
                         pct(base.get("err_cl_amplitude")), DASH, wall(base), DASH,
                         base.get("status", "missing")]))
     L += [table_row([r["off"], r["switch"], dec(r.get("cd"), 4), pct(r["err_cd"]), pct(r["change_cd"]),
-                     dec(r.get("st"), 4), pct(r["err_st"]), pct(r["change_st"]), cl_amplitude_cell(r),
+                     _st_cell(r), pct(r["err_st"]), pct(r["change_st"]), cl_amplitude_cell(r),
                      pct(r["err_cl_amplitude"]), pct(r["change_cl_amplitude"]), wall(r),
                      pct(r["change_wall_time_s"], 0), r["status"]]) for r in ab["rows"]]
     L += ["", f"Whether each ingredient helps (|error| with it against without it; closer than "

@@ -48,7 +48,8 @@ def report(tmp_path_factory):
         "ladder_re100_D6.25": _channel(0.40, 0.30, 0.0, 50.0),
         "ladder_re100_D12.5": _channel(0.20, -0.10, 0.0, 500.0),
         "ladder_re100_D25": _channel(0.02, -0.01, 0.0, 5000.0),
-        "accurate_ladder_re100_D6.25": _channel(0.05, 0.01, 0.20, math.sqrt(50.0 * 500.0)),
+        "accurate_ladder_re100_D6.25": {**_channel(0.05, 0.01, 0.20, math.sqrt(50.0 * 500.0)),
+                                        "st_uncertainty": 0.0044},
         "ablation_no_delta": _channel(0.10, 0.0, 0.20, 100.0),
         "accurate_unbounded_re20": {"cd": 2.10, "st": None, "wall_time_s": 400.0},
         "accurate_unbounded_re20_W20": {"cd": 2.20, "st": None, "wall_time_s": 200.0},
@@ -92,6 +93,9 @@ def test_accurate_ladder_errors_and_skipped_rung(report):
     assert block["finest_vs_richardson"]["cd"]["why"] == "D/dp 25 not run"
     assert "Finest rung (D/dp 25) C_D against the Richardson value: not checked: D/dp 25 not run." in text
     assert "| 6.25 | 1000 | 100 | 158 | 1.5299 | +5.0 % |" in text
+    # St with the run's uncertainty, in the ladder and as the ablation's baseline
+    assert "| – | 0.1779 ± 0.0044 | +1.0 % |" in text
+    assert "| (baseline) | all on | 1.5299 | +5.0 % | – | 0.1779 ± 0.0044 |" in text
 
 
 def test_equal_time_ratio_interpolates_the_paper_ladder(report):
