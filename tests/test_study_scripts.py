@@ -440,3 +440,34 @@ def test_rewindow_gives_the_saturated_lift_where_the_stored_window_began_in_its_
     (tmp_path / "empty").mkdir()
     (tmp_path / "empty" / "summary.json").write_text(json.dumps({"scene": {}}))
     assert tool.main(["--from", "6", str(tmp_path / "empty")]) == 2
+
+
+def test_surface_pressure_compare_reads_both_scripts_and_folds_about_the_axis(tmp_path, capsys):
+    """scripts/surface_pressure_compare.py: body_face_forces' and openfoam_cylinders' JSON give
+    one profile each; the fold averages theta and 360 - theta; the quarter table sets each file
+    beside the last; a file without a profile is refused in one line."""
+    compare = _script("surface_pressure_compare")
+    faces = _script("body_face_forces")
+    angle = faces.bin_centres_deg()
+    rel = np.cos(np.radians(angle)) + 0.1 * np.sin(np.radians(angle))   # an asymmetric part folds out
+    quarters = faces.quarter_pressure_drag(rel)
+    sides = {s: {"cd_pressure": 0.0, "cd_viscous": 0.1} for s in faces.SIDES}
+    profile = {"angle_deg": list(angle), "cp_minus_front": list(rel), "quarter_cd_pressure": quarters}
+    (tmp_path / "sph.json").write_text(json.dumps({"sides": {**sides, "surface_pressure": profile}}))
+    grid = {"cells_around": 96, "bodies": {"body": {**sides, "surface_pressure": {
+        **profile, "quarter_cd_pressure": {**quarters, "front": quarters["front"] - 0.25}}}}}
+    (tmp_path / "fv.json").write_text(json.dumps(grid))
+    a, fv = compare.load_profile(tmp_path / "sph.json"), compare.load_profile(tmp_path / "fv.json")
+    assert a["kind"] == "SPH" and fv["kind"] == "OpenFOAM N = 96"
+    theta, folded = compare.folded(a)
+    assert len(theta) == 36 and folded == pytest.approx(np.cos(np.radians(theta)), abs=1e-12)
+    assert compare.main([str(tmp_path / "sph.json"), "--grid", str(tmp_path / "fv.json"),
+                         "--json", str(tmp_path / "out.json")]) == 0
+    assert "| pressure front | " in capsys.readouterr().out
+    out = json.loads((tmp_path / "out.json").read_text())
+    first, last = out["labels"]
+    assert out["quarter_cd_pressure"][first]["front"] - out["quarter_cd_pressure"][last]["front"] == \
+        pytest.approx(0.25)
+    (tmp_path / "bare.json").write_text(json.dumps({"sides": {**sides}}))
+    assert compare.main([str(tmp_path / "bare.json"), "--grid", str(tmp_path / "fv.json")]) == 2
+    assert "no surface pressure profile" in capsys.readouterr().err
