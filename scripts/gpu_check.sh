@@ -3,7 +3,10 @@
 #   1. the cross-backend equivalence tests with CUDA against the CPU (tests/test_backends.py);
 #   2. taichi-sph bench --arch cuda at 1e5, 1e6 and 4e6 particles (paper scheme), and the accurate scheme at 1e6;
 #   3. the paper's case (bench's default case) on CUDA;
-#   4. the accurate scheme's unbounded cylinder at D/dp 12.5 (walls 40 D apart, Re 20, 40, 100;
+#   4. the confined benchmark 2D-2 (Schafer & Turek) at D/dp 40 with c0 = 20 U (issue 13 item 6: the
+#      CPU's D/dp 40 run at c0 = 10 U is +3.0 %, of which about 2.3 points are the weak
+#      compressibility that falls as Ma^2; this run is the test of the 2 % target), checkpointed;
+#   5. the accurate scheme's unbounded cylinder at D/dp 12.5 (walls 40 D apart, Re 20, 40, 100;
 #      issue 13 item 4, too large for the 2-core CPU sandbox), checkpointed every 60 s, for
 #      whatever time is left (resume with: taichi-sph run --resume DIR --arch cuda). All three
 #      D/dp 25 ladder rungs have run on the CPU.
@@ -34,7 +37,23 @@ timeout $(( $(left) / 3 )) $py -m taichi_sph_apps.cli bench --arch cuda --partic
 timeout $(( $(left) / 3 )) $py -m taichi_sph_apps.cli bench --arch cuda --scheme accurate --particles 1000000 \
     --json "$out/cuda_accurate_1M.json" > "$out/bench_accurate.log" 2>&1; echo "exit $?" >> "$out/bench_accurate.log"
 tail -n 6 "$out/bench_accurate.log"
-echo "== 4. the unbounded cylinder at D/dp 12.5 (issue 13 item 4: walls 40 D apart, Re 20, 40, 100), checkpointed"
+echo "== 4. 2D-2 at D/dp 40, c0 = 20 U (issue 13 item 6), checkpointed"
+run="$out/schafer_turek_2d2_D40_c20"
+read -r damp ramp < <($py -c "from taichi_sph_apps.validation_cases import with_start
+o = with_start('assets/scenes/schafer_turek_2d2.toml', {'dp': 0.0025, 'fluid.sound_speed_factor': 20}, 0.5, 2.0)
+print(o['start.damping_steps'], o['start.ramp_steps'])")
+share=$(( $(left) / 2 ))
+if [ -f "$run/checkpoint.npz" ]; then
+    timeout -s TERM "$share" $py -m taichi_sph_apps.cli run --resume "$run" --arch cuda --checkpoint-every 60s \
+        > "$out/schafer_turek_2d2_D40_c20.log" 2>&1
+else
+    timeout -s TERM "$share" $py -m taichi_sph_apps.cli run assets/scenes/schafer_turek_2d2.toml --arch cuda \
+        --set dp=0.0025 --set fluid.sound_speed_factor=20 --set start.damping_steps=$damp \
+        --set start.ramp_steps=$ramp --out "$run" --checkpoint-every 60s > "$out/schafer_turek_2d2_D40_c20.log" 2>&1
+fi
+echo "exit $? (124: stopped by the budget with a checkpoint; resume with --resume $run)" >> "$out/schafer_turek_2d2_D40_c20.log"
+tail -n 4 "$out/schafer_turek_2d2_D40_c20.log"
+echo "== 5. the unbounded cylinder at D/dp 12.5 (issue 13 item 4: walls 40 D apart, Re 20, 40, 100), checkpointed"
 # the settings of the cases accurate_unbounded_reRE at twice their resolution (dp 0.02 m), with
 # their start-up in seconds (validation_cases: DAMPING_S, WIDE_RAMP_S) turned into steps at this
 # resolution's time step; resume a stopped one with
