@@ -164,7 +164,10 @@ class FaceSums:
 
     def surface_pressure(self) -> dict:
         """The profile's bins: C_p, C_p less its front value, and the particle samples in each;
-        for a circle each quarter's pressure C_D from the referenced profile."""
+        for a circle each quarter's pressure C_D from the referenced profile, and from the
+        unreferred one (with the run's own pressure level, as the side sums of the pair forces
+        have it: the two side by side say where the pair sum differs from the near-wall
+        pressure)."""
         if np.any(self.p_count == 0):
             return {"status": f"{int(np.sum(self.p_count == 0))} angle bins had no particle in the layer"}
         cp = self.p_sum / self.p_count * self.cp_scale
@@ -175,6 +178,7 @@ class FaceSums:
         from taichi_sph.shapes import Circle
         if isinstance(self.shape, Circle):
             out["quarter_cd_pressure"] = quarter_pressure_drag(rel)
+            out["quarter_cd_pressure_unreferred"] = quarter_pressure_drag(cp)
         return out
 
 
@@ -235,6 +239,12 @@ def main(argv=None) -> int:
         q = profile["quarter_cd_pressure"]
         print("\nPressure C_D by quarter from the surface pressure referred to the front stagnation value: "
               + ", ".join(f"{side} {q[side]:+.4f}" for side in SIDES) + f"; all {q['all']:+.4f}")
+        level = profile["quarter_cd_pressure_unreferred"]
+        print("\n| side | pair force sum | near-wall pressure (the run's level) | difference |\n"
+              "|---|---|---|---|")
+        for side in SIDES + ("all",):
+            print(f"| {side} | {table[side]['cd_pressure']:+.4f} | {level[side]:+.4f} | "
+                  f"{table[side]['cd_pressure'] - level[side]:+.4f} |")
     elif "status" in profile:
         print(f"\nsurface pressure: {profile['status']}")
     if args.json is not None:

@@ -471,3 +471,28 @@ def test_surface_pressure_compare_reads_both_scripts_and_folds_about_the_axis(tm
     (tmp_path / "bare.json").write_text(json.dumps({"sides": {**sides}}))
     assert compare.main([str(tmp_path / "bare.json"), "--grid", str(tmp_path / "fv.json")]) == 2
     assert "no surface pressure profile" in capsys.readouterr().err
+
+
+def test_body_face_forces_profile_has_both_the_referred_and_the_run_s_own_level():
+    """FaceSums.surface_pressure: bins holding p = p_level + cos(theta) (on 1/2 rho U^2) give
+    C_p, its referred profile (the level gone) and the quarters from both: the referred ones
+    as for cos alone, the unreferred ones with the level's +-sqrt(2) p_level on front and rear
+    (what the pair forces' side sums carry too); an empty bin is reported, not averaged."""
+    faces = _script("body_face_forces")
+    scene = load_scene(SCENES / "schafer_turek_2d2.toml")
+    sums = faces.FaceSums(scene.body, 0, start=0.0, scale=1.0, layer=scene.dp, cp_scale=2.0)
+    theta = np.radians(faces.bin_centres_deg())
+    level = 3.0
+    sums.p_count[:] = 4.0
+    sums.p_sum[:] = 4.0 * 0.5 * (level + np.cos(theta))   # C_p = 2 p
+    out = sums.surface_pressure()
+    assert out["cp"] == pytest.approx(list(level + np.cos(theta)))
+    bare = faces.quarter_pressure_drag(faces.referenced_profile(np.cos(theta)))
+    assert out["quarter_cd_pressure"] == pytest.approx(bare, abs=1e-9)
+    own = out["quarter_cd_pressure_unreferred"]
+    plain = faces.quarter_pressure_drag(np.cos(theta))
+    assert own["front"] - plain["front"] == pytest.approx(np.sqrt(2) * level / 2, rel=1e-9)
+    assert own["rear"] - plain["rear"] == pytest.approx(-np.sqrt(2) * level / 2, rel=1e-9)
+    assert own["all"] == pytest.approx(plain["all"], abs=1e-9)
+    sums.p_count[5] = 0.0
+    assert "1 angle bins had no particle" in sums.surface_pressure()["status"]
