@@ -496,3 +496,40 @@ def test_body_face_forces_profile_has_both_the_referred_and_the_run_s_own_level(
     assert own["all"] == pytest.approx(plain["all"], abs=1e-9)
     sums.p_count[5] = 0.0
     assert "1 angle bins had no particle" in sums.surface_pressure()["status"]
+
+
+def test_pair_force_quadrature_is_exact_for_a_uniform_pressure_only_on_a_symmetric_layout():
+    """scripts/pair_force_quadrature.py on rings of dummies inside a circle and rings of fluid
+    outside it (equal spacing on each ring): a uniform pressure gives no net force, a linear one
+    its exact -pi R^2 to a few per cent; moving the fluid on the upstream half 0.1 dp closer to
+    the body (as a flow packs it against the front) makes the uniform pressure push the body
+    downstream."""
+    quad = _script("pair_force_quadrature")
+    dp, radius = 0.005, 0.05
+    h = 1.5 * dp
+    centre = np.array([0.2, 0.2])
+
+    def rings(radii):
+        pts = []
+        for r in radii:
+            n = int(round(2 * np.pi * r / dp))
+            a = (np.arange(n) + 0.5) * 2 * np.pi / n
+            pts.append(np.column_stack([centre[0] + r * np.cos(a), centre[1] + r * np.sin(a)]))
+        return np.vstack(pts)
+
+    dummies = rings(radius - (np.arange(4) + 0.5) * dp)
+    fluid = rings(radius + (np.arange(5) + 0.5) * dp)
+    from taichi_sph.state import BODY, FLUID
+    x = np.vstack([fluid, dummies])
+    kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(dummies), BODY)])
+    mass, rho0 = 1000.0 * dp * dp, 1000.0
+    out = quad.quadrature(x, kind, centre, radius, h, dp, mass, rho0)
+    assert abs(out["uniform, dummies' p from the field"]["error"]) < 1e-4   # rings of unequal counts
+    assert abs(out["linear, dummies' p from the field"]["error"]) < 0.05
+    front = fluid[:, 0] < centre[0]
+    moved = fluid.copy()
+    towards = (centre - moved[front]) / np.hypot(*(centre - moved[front]).T)[:, None]
+    moved[front] += 0.1 * dp * towards
+    skewed = quad.quadrature(np.vstack([moved, dummies]), kind, centre, radius, h, dp, mass, rho0)
+    # the closer front particles win: the body is pushed downstream, by about 13 % of 2 R p
+    assert skewed["uniform, dummies' p from the field"]["error"] > 0.05
