@@ -5,7 +5,7 @@ after --from; and each side's parts in --bins bins along it (x for the top and b
 front and rear: where along a square's side its viscous drag comes from).
 
     python scripts/body_face_forces.py SCENE.toml --from 25 [--set KEY=VALUE ...] [--every 20]
-                                       [--json FILE] [--out RUN_FOLDER] [--bins 10]
+                                       [--json FILE] [--out RUN_FOLDER] [--bins 10] [--layer 1]
 
 A fluid particle belongs to the side it faces: the side of the body's axis-aligned box (the
 body frame's, for a rotated body) whose outward direction is nearest to the particle's direction
