@@ -39,6 +39,7 @@ import numpy as np
 
 SIDES = ("front", "top", "rear", "bottom")
 ANGLE_BIN_DEG = 5.0          # the surface pressure profile's bins (edges at multiples of it)
+N_ANGLE_BINS = int(360.0 / ANGLE_BIN_DEG)
 STAGNATION_DEG = (170.0, 190.0)   # the front bins whose mean is the profile's reference
 # each quarter's angles (degrees about the centre, 0 the rear) as the sides above assign a circle
 QUARTER_DEG = {"rear": (-45.0, 45.0), "top": (45.0, 135.0), "front": (135.0, 225.0),
@@ -49,11 +50,11 @@ def angle_bin(local: np.ndarray) -> np.ndarray:
     """The 5-degree bin (0 .. 71, bin k over [5k, 5k + 5) degrees from the +x axis,
     counter-clockwise) of body-frame points."""
     angle = np.degrees(np.arctan2(local[:, 1], local[:, 0])) % 360.0
-    return np.minimum((angle / ANGLE_BIN_DEG).astype(int), int(360.0 / ANGLE_BIN_DEG) - 1)
+    return np.minimum((angle / ANGLE_BIN_DEG).astype(int), N_ANGLE_BINS - 1)
 
 
 def bin_centres_deg() -> np.ndarray:
-    return (np.arange(int(360.0 / ANGLE_BIN_DEG)) + 0.5) * ANGLE_BIN_DEG
+    return (np.arange(N_ANGLE_BINS) + 0.5) * ANGLE_BIN_DEG
 
 
 def referenced_profile(cp: np.ndarray) -> np.ndarray:
@@ -68,10 +69,9 @@ def quarter_pressure_drag(cp: np.ndarray) -> dict:
     """Each quarter's share of a circle's pressure C_D from its C_p profile (5-degree bins):
     C_D,p = -(1/2) integral of C_p cos(theta) d theta (the force -p n R d theta on U^2 D / 2),
     bin by bin; the quarters' sum is the pressure C_D, which a constant in C_p leaves alone."""
-    centres = np.radians(bin_centres_deg())
-    step = np.radians(ANGLE_BIN_DEG)
-    share = -0.5 * cp * (np.sin(centres + 0.5 * step) - np.sin(centres - 0.5 * step))
     angle = bin_centres_deg()
+    centres, step = np.radians(angle), np.radians(ANGLE_BIN_DEG)
+    share = -0.5 * cp * (np.sin(centres + 0.5 * step) - np.sin(centres - 0.5 * step))
     out = {}
     for side, (lo, hi) in QUARTER_DEG.items():
         on = ((angle - lo) % 360.0) < (hi - lo)
@@ -109,8 +109,8 @@ class FaceSums:
         # the surface pressure: per 5-degree bin, the sum of p and the count of the particles in the
         # layer (signed distance <= layer), over the samples; none where layer is 0
         self.layer, self.cp_scale = layer, cp_scale
-        self.p_sum = np.zeros(int(360.0 / ANGLE_BIN_DEG))
-        self.p_count = np.zeros(int(360.0 / ANGLE_BIN_DEG))
+        self.p_sum = np.zeros(N_ANGLE_BINS)
+        self.p_count = np.zeros(N_ANGLE_BINS)
 
     def add(self, sim) -> None:
         if sim.time < self.start:

@@ -209,18 +209,12 @@ def cell_centres_text(case: Path, time: str, prog: str) -> str:
     return text
 
 
-def patch_values(text: str, patch: str) -> np.ndarray:
-    """The value list of ``patch`` in the boundaryField of an ASCII field file's text."""
+def patch_values(text: str, patch: str, read=read_vectors) -> np.ndarray:
+    """The value list of ``patch`` in the boundaryField of an ASCII field file's text (vectors;
+    ``read=read_scalars`` for a scalar field)."""
     start = text.index("boundaryField")
     block = text[text.index(patch, start):]
-    return read_vectors(block[block.index("value"):])
-
-
-def patch_scalars(text: str, patch: str) -> np.ndarray:
-    """The value list of ``patch`` in the boundaryField of an ASCII scalar field file's text."""
-    start = text.index("boundaryField")
-    block = text[text.index(patch, start):]
-    return read_scalars(block[block.index("value"):])
+    return read(block[block.index("value"):])
 
 
 def centres(case: Path, prog: str) -> tuple[np.ndarray, np.ndarray]:

@@ -59,7 +59,7 @@ from body_face_forces import (ANGLE_BIN_DEG, SIDES, bin_along, bin_centres_deg, 
 from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, binned_integral, centres,  # noqa: E402
                            control_dict,
                            face_edges, geometric_ratio, header, laminar_fluid, latest_wall_shear_mean,
-                           load_forces, patch_face_centres, patch_scalars, patch_values, period_coefficients,
+                           load_forces, patch_face_centres, patch_values, period_coefficients, read_scalars,
                            richardson_levels, run_tool, steady_coefficients, vector_list, wall_shear_mean,
                            write_levels_json)
 
@@ -333,6 +333,22 @@ def coefficients(case: Path, start: float) -> dict:
     return out
 
 
+FACES_START = -0.75 * math.pi   # the O-grid blocks' corner at -135 degrees: a face edge
+
+
+def faces_by_angle(at: np.ndarray, centre: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A circle's faces centred at ``at`` (each centre at its face's mid-angle) in angle order from
+    FACES_START: their centres relative to ``centre``, the order, and the faces' edges in angle
+    (radians, openfoam_case.face_edges); ValueError where the faces do not tile the circle."""
+    local = at[:, :2] - np.asarray(centre)
+    angle = (np.arctan2(local[:, 1], local[:, 0]) - FACES_START) % (2.0 * math.pi) + FACES_START
+    order = np.argsort(angle)
+    edges = face_edges(FACES_START, angle[order])
+    if abs(edges[-1] - (FACES_START + 2.0 * math.pi)) > math.radians(1e-3):
+        raise ValueError(f"the faces do not tile the circle (last edge {math.degrees(edges[-1]):.4f} deg)")
+    return local, order, edges
+
+
 def quarter_drag(tau: np.ndarray, at: np.ndarray, centre: tuple[float, float], radius: float,
                  scale: float, bins: int) -> dict:
     """One circle's time-mean viscous C_D per quarter and in ``bins`` bins along each, from the
@@ -340,13 +356,7 @@ def quarter_drag(tau: np.ndarray, at: np.ndarray, centre: tuple[float, float], r
     at ``at``. The faces tile the circle from the O-grid blocks' corner at -135 degrees, each
     centre at its face's mid-angle, so the chord of face k is 2 R sin((e_(k+1) - e_k) / 2) between
     the edges of openfoam_case.face_edges in angle. ``scale`` = 1 / (1/2 U^2 D)."""
-    local = at[:, :2] - np.asarray(centre)
-    start = -0.75 * math.pi
-    angle = (np.arctan2(local[:, 1], local[:, 0]) - start) % (2.0 * math.pi) + start
-    order = np.argsort(angle)
-    edges = face_edges(start, angle[order])
-    if abs(edges[-1] - (start + 2.0 * math.pi)) > 1e-4:
-        raise ValueError(f"the faces do not tile the circle (last edge {math.degrees(edges[-1]):.4f} deg)")
+    local, order, edges = faces_by_angle(at, centre)
     chord = 2.0 * radius * np.sin(0.5 * np.diff(edges))
     fx = -tau[order, 0] * chord * scale
     local = local[order]
@@ -367,15 +377,10 @@ def surface_pressure(p: np.ndarray, at: np.ndarray, centre: tuple[float, float],
     faces' mean in each, weighted by the arc each face has in it), the same less its front
     stagnation value, and each quarter's share of the pressure C_D from that
     (body_face_forces.quarter_pressure_drag); p on faces centred at ``at``."""
-    local = at[:, :2] - np.asarray(centre)
-    start = -135.0   # an O-grid corner: a face edge, and a multiple of the bins' width
-    angle = (np.degrees(np.arctan2(local[:, 1], local[:, 0])) - start) % 360.0 + start
-    order = np.argsort(angle)
-    edges = face_edges(start, angle[order])
-    if abs(edges[-1] - (start + 360.0)) > 1e-3:
-        raise ValueError(f"the faces do not tile the circle (last edge {edges[-1]:.4f} deg)")
+    _, order, edges = faces_by_angle(at, centre)
+    start = math.degrees(FACES_START)   # a multiple of the bins' width
     bin_edges = np.arange(start, start + 360.0 + 0.5 * ANGLE_BIN_DEG, ANGLE_BIN_DEG)
-    per_bin = binned_integral(edges, p[order] * cp_scale, bin_edges) / ANGLE_BIN_DEG
+    per_bin = binned_integral(np.degrees(edges), p[order] * cp_scale, bin_edges) / ANGLE_BIN_DEG
     # bin j starts at start + 5 j degrees: put it where body_face_forces' bins (from 0) have it
     cp = np.roll(per_bin, int(round(start / ANGLE_BIN_DEG)) % len(per_bin))
     rel = referenced_profile(cp)
@@ -407,16 +412,16 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
            "bodies": {}}
     for body in channel["bodies"]:
         name = body["name"]
-        sides = quarter_drag(patch_values(text, name), patch_face_centres(case, latest, name, PROG),
-                             (body["x"], channel["yc"]), 0.5 * channel["d"], scale, bins)
+        at = patch_face_centres(case, latest, name, PROG)   # one postProcess run per body
+        sides = quarter_drag(patch_values(text, name), at, (body["x"], channel["yc"]), 0.5 * channel["d"],
+                             scale, bins)
         forces = load_forces(case, f"forces_{name}")
         window = forces["t"] >= start
         sides["forces_function_object"] = float(np.mean(forces["fx_v"][window]) * scale)
         sides["forces_function_object_pressure"] = float(np.mean(forces["fx_p"][window]) * scale)
         if (latest_mean / "pMean").is_file():
             sides["surface_pressure"] = surface_pressure(
-                patch_scalars((latest_mean / "pMean").read_text(), name),
-                patch_face_centres(case, latest, name, PROG),
+                patch_values((latest_mean / "pMean").read_text(), name, read_scalars), at,
                 (body["x"], channel["yc"]), 1.0 / (0.5 * channel["u"] ** 2))
         out["bodies"][name] = sides
         print(f"{name}: time-mean wall shear over t = {start:g}-{latest} s, viscous C_D on U and D")
