@@ -43,16 +43,25 @@ def write_checkpoint(folder: Path, sim, extra: dict | None = None, wall_time_s: 
     """``extra``: what a command adds to the header to resume itself (render: its options);
     ``wall_time_s``: the run's wall time so far, all legs (a resume adds its own to it)."""
     data = sim.state_dict()
-    arrays = {f"rec_{k}": v for k, v in data["records"].items()}
-    arrays["history_steps"] = np.asarray(data["history_steps"], dtype=np.int64)
-    arrays["history"] = np.asarray(data["history"], dtype=np.float64)
+    header = {"scene": sim.scene.to_dict(), "step_count": int(data["step_count"]),
+              "particle_steps": int(data["particle_steps"]), "dt": float(data["dt"]),
+              "time_s": float(sim.time), "deterministic": bool(sim.deterministic), "arch": _requested_arch(),
+              "extra": extra or {}, "wall_time_s": wall_time_s}
+    return save_checkpoint(folder, header, data)
+
+
+def save_checkpoint(folder: Path, header: dict, state: dict) -> Path:
+    """Write ``state`` (records, history_steps, history and the moving bodies' arrays, as
+    :meth:`Simulation.state_dict` or :func:`read_checkpoint` give it) under ``header`` (the scene,
+    counters and time step, as :func:`write_checkpoint` fills it), with the format, version and
+    checksums added, atomically."""
+    arrays = {f"rec_{k}": v for k, v in state["records"].items()}
+    arrays["history_steps"] = np.asarray(state["history_steps"], dtype=np.int64)
+    arrays["history"] = np.asarray(state["history"], dtype=np.float64)
     for name in MOTION_ARRAYS:   # the moving bodies' turn and centre
-        if name in data:
-            arrays[name] = np.asarray(data[name], dtype=np.float64)
-    header = {"format": FORMAT, "version": VERSION, "scene": sim.scene.to_dict(),
-              "step_count": int(data["step_count"]), "particle_steps": int(data["particle_steps"]),
-              "dt": float(data["dt"]), "time_s": float(sim.time), "deterministic": bool(sim.deterministic),
-              "arch": _requested_arch(), "extra": extra or {}, "wall_time_s": wall_time_s,
+        if name in state:
+            arrays[name] = np.asarray(state[name], dtype=np.float64)
+    header = {"format": FORMAT, "version": VERSION, **header,
               "checksums": {k: _digest(v) for k, v in arrays.items()}}
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
     path = Path(folder) / NAME

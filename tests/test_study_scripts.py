@@ -533,3 +533,53 @@ def test_pair_force_quadrature_is_exact_for_a_uniform_pressure_only_on_a_symmetr
     skewed = quad.quadrature(np.vstack([moved, dummies]), kind, centre, radius, h, dp, mass, rho0)
     # the closer front particles win: the body is pushed downstream, by about 13 % of 2 R p
     assert skewed["uniform, dummies' p from the field"]["error"] > 0.05
+
+
+def test_resume_at_sound_speed_keeps_each_pressure_and_time_and_goes_on(tmp_path, capsys):
+    """A toy accurate run checkpointed after 40 steps, continued at twice the sound speed: each
+    particle's Tait pressure and place are kept, the step doubles in count and halves in length
+    (every recorded time stays), the start-up's steps double, and the resumed run steps on. A
+    factor that does not divide the step, or a t_end already passed, is refused in one line."""
+    from conftest import small_scene
+    from taichi_sph.equation_of_state import tait_pressure_np
+    from taichi_sph.scene import scene_from_dict
+    from taichi_sph.simulation import Simulation
+    from taichi_sph_apps.checkpoint import read_checkpoint, write_checkpoint
+    module = _script("resume_at_sound_speed")
+    scene = small_scene(t_end=1.0, scheme="accurate", **{"start.ramp_steps": 800})
+    sim = Simulation(scene)
+    sim.run_steps(40)
+    src, dst = tmp_path / "src", tmp_path / "dst"
+    src.mkdir()
+    write_checkpoint(src, sim)
+    header, state = read_checkpoint(src)
+    factor = 2.0 * scene.fluid.sound_speed_factor
+    assert module.main([str(src), str(dst), "--sound-speed-factor", str(factor)]) == 0
+    new_header, new_state = read_checkpoint(dst)
+    new_scene = scene_from_dict(new_header["scene"])
+    assert new_scene.c0 == pytest.approx(2.0 * scene.c0)
+    assert new_header["dt"] == pytest.approx(scene.time_step / 2.0, rel=1e-12)
+    assert new_header["step_count"] == 80
+    assert new_header["step_count"] * new_header["dt"] == pytest.approx(header["step_count"] * header["dt"])
+    np.testing.assert_array_equal(new_state["history_steps"], 2 * state["history_steps"])
+    assert new_scene.start.ramp_steps == 1600 and new_scene.start.damping_steps == 80
+    old_rho, new_rho = state["records"]["rho"], new_state["records"]["rho"]
+    rho0, gamma = scene.fluid.rho0, scene.fluid.gamma
+    np.testing.assert_allclose(tait_pressure_np(new_rho.astype(float), rho0, new_scene.c0, gamma),
+                               tait_pressure_np(old_rho.astype(float), rho0, scene.c0, gamma),
+                               rtol=0.0, atol=2e-4 * rho0 * scene.c0**2)
+    assert np.abs(new_rho - rho0).max() < 0.3 * np.abs(old_rho - rho0).max()   # (c0/c0')^2 = 1/4
+    np.testing.assert_array_equal(new_state["records"]["x"], state["records"]["x"])
+    resumed = Simulation(new_scene)
+    resumed.load_state_dict(new_state)
+    resumed.run_steps(20)
+    assert resumed.step_count == 100 and resumed.time == pytest.approx(sim.time + 20 * new_header["dt"])
+    assert np.isfinite(resumed.state.records()["v"]).all()
+    capsys.readouterr()
+    assert module.main([str(src), str(tmp_path / "x"), "--sound-speed-factor", str(0.75 * factor)]) == 2
+    assert "not a whole multiple" in capsys.readouterr().err
+    assert module.main([str(src), str(tmp_path / "y"), "--sound-speed-factor", str(factor),
+                        "--t-end", "0.01"]) == 2
+    assert "is not after" in capsys.readouterr().err
+    assert module.main([str(src), str(dst), "--sound-speed-factor", str(factor)]) == 2
+    assert "already holds" in capsys.readouterr().err
