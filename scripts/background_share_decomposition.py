@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from taichi_sph.scene import scene_from_dict
-from taichi_sph.smoothing import wendland_c2_dwdr_over_r_np
+from taichi_sph.smoothing import kernel_gradients_np
 from taichi_sph.state import BODY, FLUID
 from taichi_sph_apps.validation_io import load_state
 
@@ -62,12 +62,7 @@ def decompose(folder: Path) -> dict:
     n_sectors = 180 // SECTOR_DEG
     by_sector = np.zeros(n_sectors)
     for i, a in zip(fluid[near], angle[near]):
-        d = x[i] - x[dummies]
-        r = np.hypot(d[:, 0], d[:, 1])
-        pair = r < 2 * h
-        if not pair.any():
-            continue
-        grad = wendland_c2_dwdr_over_r_np(r[pair] / h, h)[:, None] * d[pair]      # grad_i W_ij
+        pair, grad = kernel_gradients_np(x[i], x[dummies], h)      # grad_i W_ij
         on_body_i = mass * mass * p_b * grad.sum(0)            # minus the force on fluid i, per 1/rho^2
         from_fluid = on_body_i / rho[i] ** 2
         from_dummies = mass * mass * p_b * (grad / rho[dummies[pair]][:, None] ** 2).sum(0)

@@ -28,15 +28,10 @@ import numpy as np
 
 def pair_sum(x_fluid, x_dummy, p_fluid, p_dummy, h, mass, rho0) -> np.ndarray:
     """sum_i sum_j m^2 (p_i + p_j) / rho0^2 grad_i W_ij over fluid i and dummies j within 2 h."""
-    from taichi_sph.smoothing import wendland_c2_dwdr_over_r_np
+    from taichi_sph.smoothing import kernel_gradients_np
     force = np.zeros(2)
     for xi, pi in zip(x_fluid, p_fluid):
-        d = xi - x_dummy
-        r = np.hypot(d[:, 0], d[:, 1])
-        pair = r < 2 * h
-        if not pair.any():
-            continue
-        grad = wendland_c2_dwdr_over_r_np(r[pair] / h, h)[:, None] * d[pair]
+        pair, grad = kernel_gradients_np(xi, x_dummy, h)
         force += (mass * mass / rho0 ** 2 * (pi + p_dummy[pair])[:, None] * grad).sum(0)
     return force
 

@@ -67,6 +67,16 @@ def wendland_c2_dwdr_over_r_np(q, h):
     return -5.0 * WENDLAND_C2_2D / h**4 * t**3
 
 
+def kernel_gradients_np(x_i, x_others, h):
+    """(indices of the points within the support 2 h of x_i, grad_i W_ij of each) of the Wendland
+    C2 kernel: grad_i W_ij = (dW/dr / r) (x_i - x_j); an analysis helper of the scripts, which sum
+    pair forces over stored particles with their own weights."""
+    d = np.asarray(x_i, dtype=float) - np.asarray(x_others, dtype=float)
+    r = np.hypot(d[:, 0], d[:, 1])
+    near = np.flatnonzero(r < 2.0 * h)
+    return near, wendland_c2_dwdr_over_r_np(r[near] / h, h)[:, None] * d[near]
+
+
 def boundary_phi_np(q):
     q = np.asarray(q, dtype=float)
     t = np.clip(2.0 - q, 0.0, None)

@@ -50,3 +50,14 @@ def test_taichi_functions_match_numpy():
     assert np.allclose(got[:, 2], boundary_phi_np(q), rtol=1e-5, atol=1e-7)
     assert got[-1, 0] == 0 and got[-1, 2] == 0          # compact support at q > 2
     assert abs(boundary_phi_np(0.0) - 1.77) < 1e-12
+
+
+def test_kernel_gradients_np_picks_the_support_and_points_from_j_to_i():
+    from taichi_sph.smoothing import kernel_gradients_np
+    h = 0.1
+    others = np.array([[0.05, 0.0], [0.0, -0.15], [0.3, 0.0], [0.0, 0.0]])
+    near, grad = kernel_gradients_np([0.0, 0.0], others, h)
+    assert list(near) == [0, 1, 3]      # 0.3 m is beyond 2 h; the point itself has r = 0, grad 0
+    assert grad[0, 0] > 0 and grad[0, 1] == 0      # dW/dr < 0 times x_i - x_j = -0.05: along +x
+    assert grad[1, 1] < 0 and np.all(grad[2] == 0)
+    np.testing.assert_allclose(grad[0, 0], wendland_c2_dwdr_over_r_np(0.5, h) * -0.05)
