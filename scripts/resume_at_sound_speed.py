@@ -56,9 +56,7 @@ def switch_sound_speed(header: dict, state: dict, factor: float, t_end: float | 
     n = int(round(ratio))
     if n < 1 or abs(ratio - n) > 1e-6 * ratio:
         raise ValueError(f"the old time step {dt_old:.6g} s is not a whole multiple of the new one "
-                         f"{dt_new:.6g} s (ratio {ratio:.6g}); choose a factor that makes it one")
-    if abs(new.time_step - old.time_step) > 1e-12 * old.time_step and n == 1:
-        raise ValueError("the new sound speed does not change the time step")
+                         f"{dt_new:.6g} s (ratio {ratio:.6g}); choose a higher factor that makes it one")
     time_s = header["step_count"] * dt_old
     if new.t_end <= time_s:
         raise ValueError(f"t_end {new.t_end:g} s is not after the checkpoint's time {time_s:g} s")
