@@ -4,7 +4,7 @@
 #   2. taichi-sph bench --arch cuda at 1e5, 1e6 and 4e6 particles (paper scheme), and the accurate scheme at 1e6;
 #   3. the paper's case (bench's default case) on CUDA;
 #   4. the confined benchmark 2D-2 (Schafer & Turek) at D/dp 40 with c0 = 20 U from rest (issue 13
-#      item 6: on the CPU, continued at 20 U from a 10 U run at t = 6 s, it gave +2.4 % over 8-9 s,
+#      item 6: on the CPU, continued at 20 U from a 10 U run at t = 6 s, it gave +2.5 % over 8-10 s,
 #      against +3.3 % at 10 U; this run from rest checks the switch at D/dp 40), checkpointed;
 #   5. the accurate scheme's unbounded cylinder at D/dp 12.5 (walls 40 D apart, Re 20, 40, 100;
 #      issue 13 item 4, too large for the 2-core CPU sandbox), checkpointed every 60 s, for
