@@ -53,15 +53,15 @@ def write_checkpoint(folder: Path, sim, extra: dict | None = None, wall_time_s: 
 def save_checkpoint(folder: Path, header: dict, state: dict) -> Path:
     """Write ``state`` (records, history_steps, history and the moving bodies' arrays, as
     :meth:`Simulation.state_dict` or :func:`read_checkpoint` give it) under ``header`` (the scene,
-    counters and time step, as :func:`write_checkpoint` fills it), with the format, version and
-    checksums added, atomically."""
+    counters and time step, as :func:`write_checkpoint` fills it, or a header that
+    :func:`read_checkpoint` returned), with this format, version and checksums, atomically."""
     arrays = {f"rec_{k}": v for k, v in state["records"].items()}
     arrays["history_steps"] = np.asarray(state["history_steps"], dtype=np.int64)
     arrays["history"] = np.asarray(state["history"], dtype=np.float64)
     for name in MOTION_ARRAYS:   # the moving bodies' turn and centre
         if name in state:
             arrays[name] = np.asarray(state[name], dtype=np.float64)
-    header = {"format": FORMAT, "version": VERSION, **header,
+    header = {**header, "format": FORMAT, "version": VERSION,   # a read header's own are replaced
               "checksums": {k: _digest(v) for k, v in arrays.items()}}
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
     path = Path(folder) / NAME

@@ -72,9 +72,8 @@ def switch_sound_speed(header: dict, state: dict, factor: float, t_end: float | 
     scene_from_dict(scene)   # the rewritten scene is checked as if it came from a file
     out_state = {**state, "records": records,
                  "history_steps": np.asarray(state["history_steps"], dtype=np.int64) * n}
-    out_header = {k: v for k, v in header.items() if k not in ("format", "version", "checksums")}
-    out_header.update(scene=scene, step_count=int(header["step_count"]) * n, dt=dt_new,
-                      time_s=int(header["step_count"]) * n * dt_new)
+    out_header = {**header, "scene": scene, "step_count": int(header["step_count"]) * n, "dt": dt_new,
+                  "time_s": time_s}
     before = state["records"]["rho"]
     change = {"from_sound_speed_factor": old.fluid.sound_speed_factor, "to_sound_speed_factor": float(factor),
               "c0_from": old.c0, "c0_to": new.c0, "dt_from_s": dt_old, "dt_to_s": dt_new, "step_multiple": n,
