@@ -11,6 +11,10 @@ from pathlib import Path
 from taichi_sph.devices import ARCHES
 from taichi_sph.scene import SceneError, load_command_scene, parse_overrides
 
+# What a resumed run may change: none of them touches the dynamics or the stored force history (the
+# end time; the averaging window, read only when the summary is made at the end; the progress cadence)
+RESUME_KEYS = ("t_end", "output.average_window", "output.progress_every_s")
+
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
@@ -50,7 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "collections (.pvd) into OUT/particles every so many steps (100) or simulated "
                           "seconds (0.5s)")
     run.add_argument("--resume", type=Path, default=None, metavar="DIR",
-                     help="continue the run whose checkpoint is in DIR (only --set t_end=... may change)")
+                     help="continue the run whose checkpoint is in DIR (only --set t_end=..., "
+                          "output.average_window=... or output.progress_every_s=... may change)")
     run.add_argument("--deterministic", action="store_true",
                      help="fixed neighbour and spawn order: identical results from run to run (slower)")
     sub.add_parser("keys", help="list every scene key with its default")
@@ -110,9 +115,9 @@ def main(argv: list[str] | None = None) -> int:
             from .checkpoint import CheckpointError, read_checkpoint
             if args.scene is not None:
                 raise SceneError("--resume takes the scene from the checkpoint; give no scene file")
-            extra = sorted(set(overrides) - {"t_end"})
+            extra = sorted(set(overrides) - set(RESUME_KEYS))
             if extra:
-                raise SceneError(f"--resume: only t_end may change, not {', '.join(extra)}")
+                raise SceneError(f"--resume: only {', '.join(RESUME_KEYS)} may change, not {', '.join(extra)}")
             try:
                 header, resume_state = read_checkpoint(args.resume)
             except CheckpointError as exc:

@@ -149,10 +149,26 @@ LONG_CASE = 6e9   # particle-steps (counted double for the accurate scheme's two
 # 1.412; 17.7 is the spacing nearest 12.5 sqrt 2 that divides the channel, 2.5 m / 177). The 6.25 rung
 # stays as the coarse end of the error-against-run-time comparison.
 ACCURATE_LADDER_DP = (0.04, 0.02, 2.5 / 177, 0.01)
-# Its step is 0.25 h/c0 (sph.courant 0.5 of the scheme's 0.5 h/c0): the step at which its D/dp 25 rungs
-# ran (2026-12-16/17, 2-2.3 h each here) and so every rung of one Richardson set. At 0.5 h/c0 the mean
-# C_D moves by 0.08 % +- 0.33 % and St by 0.37 % +- 0.14 % at D/dp 12.5, Re 100 (assets/bench/cfl_long).
+# The steady ladders (Re 20, 40) step at 0.25 h/c0 (sph.courant 0.5 of the scheme's 0.5 h/c0): the step
+# at which their D/dp 25 rungs ran (2026-12-16/17, 2-2.3 h each here) and so every rung of one
+# Richardson set. At 0.5 h/c0 the mean C_D moves by 0.08 % +- 0.33 % and St by 0.37 % +- 0.14 % at
+# D/dp 12.5, Re 100 (assets/bench/cfl_long).
 ACCURATE_LADDER_COURANT = 0.5
+# The shedding ladder (Re 100) runs to 45 s and averages over 30-45 s, inside the saturated shedding:
+# at D/dp 17.7 the drag still rose by 2.35 % across the older 18-30 s window, and the finer rungs'
+# shedding grows out of a quieter wake and saturates later (docs/validation.md). It steps at the
+# scheme's own 0.5 h/c0, which halves the cost of its D/dp 25 rung (7.8e9 particle-steps).
+ACCURATE_SHEDDING_TIMING = {"t_end": 45.0, "output.average_window": 15.0}
+
+
+def _accurate_timing(re: int, quick: bool) -> tuple[dict, dict]:
+    """(step, timing) overrides of an accurate-scheme case in the free-slip channel: the ladder's and the
+    ablation's (whose baseline is the ladder's D/dp 6.25 rung, so both must match)."""
+    if quick:
+        return {}, _cylinder_timing(re, quick)
+    if re >= SHEDDING_RE:
+        return {}, dict(ACCURATE_SHEDDING_TIMING)
+    return {"sph.courant": ACCURATE_LADDER_COURANT}, _cylinder_timing(re, quick)
 UNBOUNDED_FINE_DP = 0.02   # the wide domain's second resolution, D/dp 12.5
 
 
@@ -160,12 +176,12 @@ def accurate_cases(quick: bool = False) -> list[Case]:
     acc = {"scheme": "accurate"}
     cases: list[Case] = []
     ladder_dp = (0.0625, 0.05) if quick else ACCURATE_LADDER_DP
-    step = {} if quick else {"sph.courant": ACCURATE_LADDER_COURANT}
     for re in ((20, 100) if quick else LADDER_RES):
+        step, timing = _accurate_timing(re, quick)
         for dp in ladder_dp:
             ov = with_start(None, {**acc, **step, "re": re, "dp": dp, "domain.side_walls": "free_slip"},
                              DAMPING_S, QUICK_RAMP_S if quick else RAMP_S)
-            ov.update(_cylinder_timing(re, quick))
+            ov.update(timing)
             meta = {"re": re, "dp": dp, "d_over_dp": 0.25 / dp, "scheme": "accurate"}
             case = Case(f"accurate_ladder_re{re}_D{0.25 / dp:g}", "accurate_ladder", None, ov, meta)
             # the accurate D/dp 25 rungs (7-10e9 at 0.5 h/c0) run on their own and are added with
@@ -200,10 +216,11 @@ def accurate_cases(quick: bool = False) -> list[Case]:
                 name = f"accurate_unbounded_re{re}_W{width / 0.25:g}"
                 cases.append(Case(name, "accurate_confinement", wide, ovw, meta))
     if not quick:   # ablation: each ingredient off in turn, Re 100 in the free-slip channel at D/dp = 6.25
+        step, timing = _accurate_timing(ABLATION_RE, quick)
         for name, change in ABLATION:
-            ov = with_start(None, {**acc, "re": ABLATION_RE, "dp": 0.04, "domain.side_walls": "free_slip",
-                                    **change}, DAMPING_S, RAMP_S)
-            ov.update(_cylinder_timing(ABLATION_RE, quick))
+            ov = with_start(None, {**acc, **step, "re": ABLATION_RE, "dp": 0.04,
+                                    "domain.side_walls": "free_slip", **change}, DAMPING_S, RAMP_S)
+            ov.update(timing)
             cases.append(Case(f"ablation_no_{name}", "ablation", None, ov,
                               {"re": ABLATION_RE, "off": name, "dp": 0.04}))
     for group, scene, dps in _analytic_sets(quick):

@@ -127,6 +127,26 @@ def test_corrupted_or_truncated_checkpoint_is_refused(tmp_path):
     assert main(["run", "--resume", str(tmp_path), "--arch", "cpu"]) == 2
 
 
+def test_resume_may_change_the_end_time_and_the_averaging_window_only(tmp_path, capsys):
+    """A finished run continued to a later t_end with a new averaging window: the summary averages
+    over the new window at the end of the longer run (what a ladder rung extended into saturated
+    shedding needs); a change of anything else is refused in one line with exit status 2."""
+    from taichi_sph_apps.cli import main
+    toy = ["--set", "dp=0.05", "--set", "start.damping_steps=10", "--arch", "cpu",
+           "--set", "output.progress_every_s=0"]
+    assert main(["run", *toy, "--set", "t_end=0.3", "--set", "output.average_window=0.1",
+                 "--out", str(tmp_path), "--checkpoint-every", "1000"]) == 0
+    assert main(["run", "--resume", str(tmp_path), "--set", "t_end=0.45",
+                 "--set", "output.average_window=0.3"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scene"]["output"]["average_window"] == 0.3 and summary["scene"]["t_end"] == 0.45
+    assert summary["average_from_s"] == pytest.approx(0.15, abs=summary["dt_s"])
+    capsys.readouterr()
+    assert main(["run", "--resume", str(tmp_path), "--set", "t_end=0.6", "--set", "re=40"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--resume" in err and "not re" in err
+
+
 def _cli(*args):
     return [sys.executable, "-m", "taichi_sph_apps.cli", "run", *args]
 
