@@ -117,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise SceneError("--resume takes the scene from the checkpoint; give no scene file")
             extra = sorted(set(overrides) - set(RESUME_KEYS))
             if extra:
-                raise SceneError(f"--resume: only {', '.join(RESUME_KEYS)} may change, not {', '.join(extra)}")
+                raise SceneError(f"--resume: only {', '.join(RESUME_KEYS)} may change, "
+                                 f"not {', '.join(extra)}")
             try:
                 header, resume_state = read_checkpoint(args.resume)
             except CheckpointError as exc:
