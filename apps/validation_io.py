@@ -159,7 +159,8 @@ class CaseOutputs:
                 "active_terms": s.get("active_terms"), **case.meta}
 
     def coefficients(self, case, keys=("cd", "cd_pressure", "cd_viscous", "st", "st_uncertainty",
-                                       "cl_amplitude", "cl_amplitude_band")) -> dict:
+                                       "cl_amplitude", "cl_amplitude_band", "average_from_s",
+                                       "average_to_s")) -> dict:
         """:meth:`base` plus the summary's coefficients when the case finished."""
         row = self.base(case)
         if self.ok(case):

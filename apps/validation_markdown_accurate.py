@@ -33,6 +33,25 @@ def cl_amplitude_cell(row: dict) -> str:
     return dec(row.get(measure)) + ("" if measure == "cl_amplitude_band" else " (raw)")
 
 
+def _ladder_timing_line(re_) -> str:
+    """What the case set asks of this Re's rungs: end time, averaging window and step."""
+    from taichi_sph.schemes import scheme_spec
+
+    from .validation_cases import accurate_timing
+    step, timing = accurate_timing(int(re_), quick=False)
+    t_end, window = timing["t_end"], timing["output.average_window"]
+    factor = scheme_spec("accurate").cfl_factor * step.get("sph.courant", 1.0)
+    return (f"The cases run to t = {t_end:g} s and average over t = {t_end - window:g}-{t_end:g} s at a step "
+            f"of {factor:g} h/c0; 'window s' is each run's own, from its summary ('–': a row "
+            "stored before the rows kept it).")
+
+
+def window_cell(row: dict) -> str:
+    """The averaging window of a row's means, t = from-to s ('–' for a row stored before rows kept it)."""
+    a, b = row.get("average_from_s"), row.get("average_to_s")
+    return "–" if a is None or b is None else f"{a:.0f}-{b:.0f}"
+
+
 def _wide_d(data_or_context: dict) -> str:
     """The side-wall spacing of the wide domain, '40 D', from the accurate wide domain's scene."""
     ctx = data_or_context.get("context", data_or_context)
@@ -54,11 +73,12 @@ def _render_ladder(acc: dict) -> list[str]:
         rf = block["reference"]
         L += [f"#### Re {re_} (reference C_D {rf['cd']} = {rf['cd_pressure']} + {rf['cd_viscous']}"
               + (f", St {rf['st']}, C_L amplitude {rf['cl_amplitude']}" if rf.get("st") else "") + ")", ""]
-        L += table_head(["D/dp", "particles", "steps", "wall s", "C_D", "err", "C_D pressure", "err",
-                         "C_D viscous", "err", "err vs Richardson", "St", "err", "C_L amplitude", "err",
-                         "L/D", "status"])
+        L += [_ladder_timing_line(re_), ""]
+        L += table_head(["D/dp", "particles", "steps", "wall s", "window s", "C_D", "err", "C_D pressure",
+                         "err", "C_D viscous", "err", "err vs Richardson", "St", "err", "C_L amplitude",
+                         "err", "L/D", "status"])
         L += [table_row([f"{r['d_over_dp']:g}", count(r["particles"]), count(r["steps"]), wall(r),
-                         dec(r.get("cd"), 4), pct(r["err_cd"]), dec(r.get("cd_pressure")),
+                         window_cell(r), dec(r.get("cd"), 4), pct(r["err_cd"]), dec(r.get("cd_pressure")),
                          pct(r["err_cd_pressure"]), dec(r.get("cd_viscous")), pct(r["err_cd_viscous"]),
                          pct(r["err_cd_vs_extrapolated"]), _st_cell(r), pct(r["err_st"]),
                          cl_amplitude_cell(r), pct(r["err_cl_amplitude"]), dec(r.get("wake_length"), 2),

@@ -18,8 +18,10 @@ CHANNEL_100 = ref.CHANNEL_FREESLIP[100]
 
 
 def _summary(case, status="ok", **values):
-    return {"status": status, "reason": values.pop("reason", None), "scene": case.resolved().to_dict(),
-            "particles": 1000, "steps": 100, "dt_s": case.resolved().time_step, "arch": "x64",
+    scene = case.resolved()
+    return {"status": status, "reason": values.pop("reason", None), "scene": scene.to_dict(),
+            "particles": 1000, "steps": 100, "dt_s": scene.time_step, "arch": "x64",
+            "average_from_s": scene.t_end - scene.output.average_window, "average_to_s": scene.t_end,
             "active_terms": ["continuity"], **values}
 
 
@@ -92,7 +94,9 @@ def test_accurate_ladder_errors_and_skipped_rung(report):
     assert finest["status"] == "not run" and "GPU" in finest["reason"]
     assert block["finest_vs_richardson"]["cd"]["why"] == "D/dp 25 not run"
     assert "Finest rung (D/dp 25) C_D against the Richardson value: not checked: D/dp 25 not run." in text
-    assert "| 6.25 | 1000 | 100 | 158 | 1.5299 | +5.0 % |" in text
+    # each rung's own averaging window, and the window the case set asks of the Re 100 rungs
+    assert "| 6.25 | 1000 | 100 | 158 | 30-45 | 1.5299 | +5.0 % |" in text
+    assert "The cases run to t = 45 s and average over t = 30-45 s at a step of 0.5 h/c0" in text
     # St with the run's uncertainty, in the ladder and as the ablation's baseline
     assert "| – | 0.1779 ± 0.0044 | +1.0 % |" in text
     assert "| (baseline) | all on | 1.5299 | +5.0 % | – | 0.1779 ± 0.0044 |" in text
