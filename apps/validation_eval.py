@@ -132,13 +132,25 @@ def richardson_ratios(levels: list[dict]) -> tuple[float, float] | None:
     return (dps[0] / dps[1], dps[1] / dps[2]) if len(dps) == 3 else None
 
 
-def ladder_richardson(levels: list[dict], key: str) -> dict:
+def ladder_richardson(levels: list[dict], key: str, uncertainty_key: str | None = None) -> dict:
     """Richardson extrapolation of ``key`` over the finest three levels at their own refinement
-    ratios (equal or not)."""
+    ratios (equal or not). With ``uncertainty_key`` (each level's own uncertainty of the value, e.g.
+    St's half frequency bin), a ladder whose two differences are both smaller than the largest of
+    those uncertainties gives no order: the runs do not resolve the change between their rungs."""
     ratios = richardson_ratios(levels)
     if ratios is None:
         return {"order": None, "extrapolated": None, "note": "needs three finished levels"}
-    return richardson([r.get(key) for r in richardson_levels(levels)], ratios)
+    used = richardson_levels(levels)
+    values = [r.get(key) for r in used]
+    spreads = [r.get(uncertainty_key) for r in used] if uncertainty_key else []
+    if spreads and None not in values and None not in spreads:
+        resolution = max(spreads)
+        steps = (abs(values[0] - values[1]), abs(values[1] - values[2]))
+        if max(steps) < resolution:
+            return {"order": None, "extrapolated": None,
+                    "note": f"differences ({steps[0]:.2g}, {steps[1]:.2g}) below the runs' own "
+                            f"resolution (± {resolution:.2g}): the rungs do not resolve the change"}
+    return richardson(values, ratios)
 
 
 def ladder(cases, io: CaseOutputs) -> dict:
@@ -160,7 +172,7 @@ def ladder_block(re_: int, levels: list[dict]) -> dict:
     at their refinement ratios, and each level's error against the extrapolated C_D."""
     reference = ref.CHANNEL_FREESLIP[re_]
     rich_cd = ladder_richardson(levels, "cd")
-    rich_st = ladder_richardson(levels, "st") if re_ >= SHEDDING_RE else None
+    rich_st = ladder_richardson(levels, "st", "st_uncertainty") if re_ >= SHEDDING_RE else None
     for r in levels:
         r["err_cd_vs_extrapolated"] = rel(r.get("cd"), rich_cd["extrapolated"])
     err_st = rel(rich_st["extrapolated"], reference.get("st")) if rich_st else None

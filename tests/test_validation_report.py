@@ -388,3 +388,24 @@ def test_report_command_refuses_a_folder_without_results_in_one_line(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stdout == ""
     assert len(proc.stderr.strip().splitlines()) == 1 and "no validation.json" in proc.stderr
+
+
+def test_richardson_of_st_needs_differences_the_runs_resolve():
+    """Three Re 100 rungs whose St moves by less than each run's own half frequency bin give no
+    order (the 2026-12-24 ladder: 0.1759, 0.1756, 0.1754 at +-0.0083); rungs that resolve their
+    change are extrapolated as before."""
+    from taichi_sph_apps.validation_eval import ladder_block
+    dps = (0.04, 0.02, 2.5 / 177, 0.01)
+
+    def levels(sts, spread):
+        return [{"dp": dp, "d_over_dp": 0.25 / dp, "cd": 1.5 - 0.1 * dp, "st": st, "st_uncertainty": spread}
+                for dp, st in zip(dps, (0.15, *sts))]
+    unresolved = ladder_block(100, levels((0.1759, 0.1756, 0.1754), 0.0083))["richardson_st"]
+    assert unresolved["order"] is None and unresolved["extrapolated"] is None
+    assert "below the runs' own resolution (± 0.0083)" in unresolved["note"]
+    resolved = ladder_block(100, levels((0.1700, 0.1740, 0.1760), 0.0010))["richardson_st"]
+    assert resolved["order"] == pytest.approx(2.0, abs=0.1) and resolved["extrapolated"] > 0.1760
+    # rows without an uncertainty (stored before summaries had one) are extrapolated as they are
+    bare = [{k: v for k, v in r.items() if k != "st_uncertainty"}
+            for r in levels((0.1759, 0.1756, 0.1754), 0.0)]
+    assert ladder_block(100, bare)["richardson_st"]["order"] is not None
