@@ -11,9 +11,10 @@ from pathlib import Path
 from taichi_sph.devices import ARCHES
 from taichi_sph.scene import SceneError, load_command_scene, parse_overrides
 
-# What a resumed run may change: none of them touches the dynamics or the stored force history (the
-# end time; the averaging window, read only when the summary is made at the end; the progress cadence)
-RESUME_KEYS = ("t_end", "output.average_window", "output.progress_every_s")
+# What a resumed run may change: neither touches the dynamics or the stored force history (the end
+# time; the averaging window, read only when the summary is made at the end). Both are what a case of
+# the validation set defines, so a run extended to a case's t_end and window is that case's scene.
+RESUME_KEYS = ("t_end", "output.average_window")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -54,8 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "collections (.pvd) into OUT/particles every so many steps (100) or simulated "
                           "seconds (0.5s)")
     run.add_argument("--resume", type=Path, default=None, metavar="DIR",
-                     help="continue the run whose checkpoint is in DIR (only --set t_end=..., "
-                          "output.average_window=... or output.progress_every_s=... may change)")
+                     help="continue the run whose checkpoint is in DIR (only --set t_end=... and "
+                          "output.average_window=... may change)")
     run.add_argument("--deterministic", action="store_true",
                      help="fixed neighbour and spawn order: identical results from run to run (slower)")
     sub.add_parser("keys", help="list every scene key with its default")

@@ -159,9 +159,10 @@ ACCURATE_LADDER_COURANT = 0.5
 # shedding grows out of a quieter wake and saturates later (docs/validation.md). It steps at the
 # scheme's own 0.5 h/c0, which halves the cost of its D/dp 25 rung (7.8e9 particle-steps).
 ACCURATE_SHEDDING_TIMING = {"t_end": 45.0, "output.average_window": 15.0}
+UNBOUNDED_FINE_DP = 0.02   # the wide domain's second resolution, D/dp 12.5
 
 
-def accurate_timing(re: int, quick: bool) -> tuple[dict, dict]:
+def _accurate_timing(re: int, quick: bool) -> tuple[dict, dict]:
     """(step, timing) overrides of an accurate-scheme case in the free-slip channel: the ladder's and the
     ablation's (whose baseline is the ladder's D/dp 6.25 rung, so both must match)."""
     if quick:
@@ -169,7 +170,6 @@ def accurate_timing(re: int, quick: bool) -> tuple[dict, dict]:
     if re >= SHEDDING_RE:
         return {}, dict(ACCURATE_SHEDDING_TIMING)
     return {"sph.courant": ACCURATE_LADDER_COURANT}, _cylinder_timing(re, quick)
-UNBOUNDED_FINE_DP = 0.02   # the wide domain's second resolution, D/dp 12.5
 
 
 def accurate_cases(quick: bool = False) -> list[Case]:
@@ -177,7 +177,7 @@ def accurate_cases(quick: bool = False) -> list[Case]:
     cases: list[Case] = []
     ladder_dp = (0.0625, 0.05) if quick else ACCURATE_LADDER_DP
     for re in ((20, 100) if quick else LADDER_RES):
-        step, timing = accurate_timing(re, quick)
+        step, timing = _accurate_timing(re, quick)
         for dp in ladder_dp:
             ov = with_start(None, {**acc, **step, "re": re, "dp": dp, "domain.side_walls": "free_slip"},
                              DAMPING_S, QUICK_RAMP_S if quick else RAMP_S)
@@ -216,7 +216,7 @@ def accurate_cases(quick: bool = False) -> list[Case]:
                 name = f"accurate_unbounded_re{re}_W{width / 0.25:g}"
                 cases.append(Case(name, "accurate_confinement", wide, ovw, meta))
     if not quick:   # ablation: each ingredient off in turn, Re 100 in the free-slip channel at D/dp = 6.25
-        step, timing = accurate_timing(ABLATION_RE, quick)
+        step, timing = _accurate_timing(ABLATION_RE, quick)
         for name, change in ABLATION:
             ov = with_start(None, {**acc, **step, "re": ABLATION_RE, "dp": 0.04,
                                     "domain.side_walls": "free_slip", **change}, DAMPING_S, RAMP_S)

@@ -136,14 +136,15 @@ def ladder_richardson(levels: list[dict], key: str, uncertainty_key: str | None 
     """Richardson extrapolation of ``key`` over the finest three levels at their own refinement
     ratios (equal or not). With ``uncertainty_key`` (each level's own uncertainty of the value, e.g.
     St's half frequency bin), a ladder whose two differences are both smaller than the largest of
-    those uncertainties gives no order: the runs do not resolve the change between their rungs."""
+    the uncertainties its rows have gives no order: the runs do not resolve the change between
+    their rungs."""
     ratios = richardson_ratios(levels)
     if ratios is None:
         return {"order": None, "extrapolated": None, "note": "needs three finished levels"}
     used = richardson_levels(levels)
     values = [r.get(key) for r in used]
-    spreads = [r.get(uncertainty_key) for r in used] if uncertainty_key else []
-    if spreads and None not in values and None not in spreads:
+    spreads = [r[uncertainty_key] for r in used if uncertainty_key and r.get(uncertainty_key) is not None]
+    if spreads and None not in values:   # a row stored without its uncertainty does not hide the others'
         resolution = max(spreads)
         steps = (abs(values[0] - values[1]), abs(values[1] - values[2]))
         if max(steps) < resolution:
@@ -267,15 +268,31 @@ def channel_vs_unbounded() -> dict:
     return {"cd": cd, "st": st}
 
 
+def ladder_timing(cases) -> dict:
+    """{Re: what a ladder's cases ask of its rungs}: end time, averaging window and step in units of
+    h/c0, from the first rung's resolved scene (every rung of one Re has the same in seconds)."""
+    timing: dict = {}
+    for case in cases:
+        re_ = case.meta["re"]
+        if re_ not in timing:
+            scene = case.resolved()
+            timing[re_] = {"t_end_s": scene.t_end, "average_window_s": scene.output.average_window,
+                           "step_h_over_c0": scene.time_step * scene.c0 / scene.h}
+    return timing
+
+
 def report_context(cases) -> dict:
     """What the prose quotes that is not a result of a run: the scenes' set-up by group, the ladder's
-    refinement ratio and level count, and the channel-against-unbounded rises of the references."""
+    refinement ratio and level count, the accurate ladder's timing by Re, and the
+    channel-against-unbounded rises of the references."""
     by_group = group_cases(cases)
     context: dict = {g: _scene_context(by_group[g]) for g in CONTEXT_GROUPS if by_group.get(g)}
     if "ladder" in context:
         first = by_group["ladder"][0].meta["re"]
         dps = sorted((c.meta["dp"] for c in by_group["ladder"] if c.meta["re"] == first), reverse=True)
         context["ladder"].update(levels=len(dps), ratio=refinement_ratio(dps))
+    if by_group.get("accurate_ladder"):
+        context["accurate_ladder_timing"] = ladder_timing(by_group["accurate_ladder"])
     context["channel_vs_unbounded"] = channel_vs_unbounded()
     return context
 

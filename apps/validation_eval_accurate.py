@@ -10,7 +10,7 @@ import numpy as np
 
 from . import references as ref
 from .analytic import poiseuille_error, taylor_green_error
-from .validation_eval import (analytic_levels, channel_row, ladder, ladder_block, rel,
+from .validation_eval import (analytic_levels, channel_row, ladder, ladder_block, ladder_timing, rel,
                               unbounded_row)
 from .validation_format import num, pct
 from .validation_bodies import body_row, body_rows
@@ -208,6 +208,10 @@ def add_runs_to_data(data: dict, folders, cases) -> list[str]:
             filled.append(case.name)
             continue
         block = data["accurate"]["ladder"][case.meta["re"]]
+        # the report says what the case set (the run matched) asks of this Re's rungs
+        timing = data.setdefault("context", {}).setdefault("accurate_ladder_timing", {})
+        timing.pop(case.meta["re"], None)
+        timing[str(case.meta["re"])] = ladder_timing([case])[case.meta["re"]]
         # the run replaces its level's row, or is a new level (a rung added to the ladder since)
         levels = [r for r in block["levels"] if r["case"] != case.name] + [channel_row(case, one)]
         levels.sort(key=lambda r: -r["dp"])

@@ -33,17 +33,16 @@ def cl_amplitude_cell(row: dict) -> str:
     return dec(row.get(measure)) + ("" if measure == "cl_amplitude_band" else " (raw)")
 
 
-def _ladder_timing_line(re_) -> str:
-    """What the case set asks of this Re's rungs: end time, averaging window and step."""
-    from taichi_sph.schemes import scheme_spec
-
-    from .validation_cases import accurate_timing
-    step, timing = accurate_timing(int(re_), quick=False)
-    t_end, window = timing["t_end"], timing["output.average_window"]
-    factor = scheme_spec("accurate").cfl_factor * step.get("sph.courant", 1.0)
-    return (f"The cases run to t = {t_end:g} s and average over t = {t_end - window:g}-{t_end:g} s at a step "
-            f"of {factor:g} h/c0; 'window s' is each run's own, from its summary ('–': a row "
-            "stored before the rows kept it).")
+def _ladder_timing_line(timing: dict, re_) -> list[str]:
+    """What the case set asked of this Re's rungs (the report context's ``accurate_ladder_timing``;
+    JSON keys are strings), as a line and a blank; nothing for a report stored without it."""
+    t = timing.get(re_) or timing.get(str(re_))
+    if not t:
+        return []
+    t_end, window = t["t_end_s"], t["average_window_s"]
+    return [f"The cases run to t = {t_end:g} s and average over t = {t_end - window:g}-{t_end:g} s at a "
+            f"step of {t['step_h_over_c0']:.2g} h/c0; 'window s' is each run's own, from its summary ('–': "
+            "a row stored before the rows kept it).", ""]
 
 
 def window_cell(row: dict) -> str:
@@ -59,7 +58,7 @@ def _wide_d(data_or_context: dict) -> str:
     return f"{g['width_d']:g} D" if g else "the wide domain"
 
 
-def _render_ladder(acc: dict) -> list[str]:
+def _render_ladder(acc: dict, timing: dict) -> list[str]:
     cl_res = [str(re_) for re_, b in acc["ladder"].items() if b["reference"].get("cl_amplitude")]
     cl_at = f"at Re {', '.join(cl_res)}" if cl_res else "where it has one"
     L = ["### 6.1 Resolution ladder in the free-slip channel", "",
@@ -73,7 +72,7 @@ def _render_ladder(acc: dict) -> list[str]:
         rf = block["reference"]
         L += [f"#### Re {re_} (reference C_D {rf['cd']} = {rf['cd_pressure']} + {rf['cd_viscous']}"
               + (f", St {rf['st']}, C_L amplitude {rf['cl_amplitude']}" if rf.get("st") else "") + ")", ""]
-        L += [_ladder_timing_line(re_), ""]
+        L += _ladder_timing_line(timing, re_)
         L += table_head(["D/dp", "particles", "steps", "wall s", "window s", "C_D", "err", "C_D pressure",
                          "err", "C_D viscous", "err", "err vs Richardson", "St", "err", "C_L amplitude",
                          "err", "L/D", "status"])
@@ -319,7 +318,8 @@ def render_accurate(data: dict, plots: list[str]) -> list[str]:
          "Morris laminar viscosity, Adami dummy walls and body, delta-SPH density diffusion, Lind particle "
          "shifting, a non-reflecting outlet and a background pressure; each is switched off in turn in 6.5. "
          "Targets are the issue's; 'miss' marks a missed target, '–' one that cannot be checked yet.", ""]
-    L += _render_ladder(acc) + _render_equal_time(acc, plots) + _render_unbounded(acc, wide_d)
+    timing = data.get("context", {}).get("accurate_ladder_timing", {})
+    L += _render_ladder(acc, timing) + _render_equal_time(acc, plots) + _render_unbounded(acc, wide_d)
     L += _render_confinement(acc, wide_d) + _render_ablation(acc) + _render_analytic(data)
     L += _render_schafer_turek(acc)
     unfinished = unfinished_lines(_accurate_rows(acc))

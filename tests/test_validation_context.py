@@ -99,3 +99,16 @@ def test_formatting_helpers():
     assert fraction(1.0 / 3.0) == "1/3" and fraction(0.3) == "3/10" and fraction(0.123456) == "0.123456"
     assert and_list([1]) == "1" and and_list([1, 2, 3]) == "1, 2 and 3" and and_list([]) == ""
     assert table_head(["a", "b"]) == ["| a | b |", "|---|---|"] and table_row([1, "x"]) == "| 1 | x |"
+
+
+def test_the_accurate_ladder_says_the_timing_of_its_own_case_set(quick, tmp_path):
+    """Section 6.1 states the end time, window and step that the report's own cases asked of each
+    Re (the quick set's, not the full set's), and a report stored without that context says
+    nothing rather than today's full-set timing."""
+    text = _report(quick, tmp_path)
+    assert "The cases run to t = 14 s and average over t = 10-14 s at a step of 0.5 h/c0" in text
+    assert "The cases run to t = 18 s and average over t = 12-18 s at a step of 0.5 h/c0" in text
+    assert "t = 45 s" not in text
+    data = evaluate(quick, {}, tmp_path)
+    del data["context"]["accurate_ladder_timing"]
+    assert "The cases run to" not in render_report(data, "test machine", "test", True, [])

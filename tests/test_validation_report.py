@@ -409,3 +409,7 @@ def test_richardson_of_st_needs_differences_the_runs_resolve():
     bare = [{k: v for k, v in r.items() if k != "st_uncertainty"}
             for r in levels((0.1759, 0.1756, 0.1754), 0.0)]
     assert ladder_block(100, bare)["richardson_st"]["order"] is not None
+    # one row without it does not hide the other rows' resolution
+    mixed = levels((0.1759, 0.1756, 0.1754), 0.0083)
+    del mixed[-1]["st_uncertainty"]
+    assert ladder_block(100, mixed)["richardson_st"]["order"] is None
