@@ -270,7 +270,8 @@ def channel_vs_unbounded() -> dict:
 
 def ladder_timing(cases) -> dict:
     """{Re: what a ladder's cases ask of its rungs}: end time, averaging window and step in units of
-    h/c0, from the first rung's resolved scene (every rung of one Re has the same in seconds)."""
+    h/c0, from the first rung's resolved scene (every rung of one Re has the same in seconds). Integer
+    keys, as :func:`load_validation` gives them back."""
     timing: dict = {}
     for case in cases:
         re_ = case.meta["re"]

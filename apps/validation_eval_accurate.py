@@ -209,9 +209,7 @@ def add_runs_to_data(data: dict, folders, cases) -> list[str]:
             continue
         block = data["accurate"]["ladder"][case.meta["re"]]
         # the report says what the case set (the run matched) asks of this Re's rungs
-        timing = data.setdefault("context", {}).setdefault("accurate_ladder_timing", {})
-        timing.pop(case.meta["re"], None)
-        timing[str(case.meta["re"])] = ladder_timing([case])[case.meta["re"]]
+        data.setdefault("context", {}).setdefault("accurate_ladder_timing", {}).update(ladder_timing([case]))
         # the run replaces its level's row, or is a new level (a rung added to the ladder since)
         levels = [r for r in block["levels"] if r["case"] != case.name] + [channel_row(case, one)]
         levels.sort(key=lambda r: -r["dp"])

@@ -34,9 +34,9 @@ def cl_amplitude_cell(row: dict) -> str:
 
 
 def _ladder_timing_line(timing: dict, re_) -> list[str]:
-    """What the case set asked of this Re's rungs (the report context's ``accurate_ladder_timing``;
-    JSON keys are strings), as a line and a blank; nothing for a report stored without it."""
-    t = timing.get(re_) or timing.get(str(re_))
+    """What the case set asked of this Re's rungs (the report context's ``accurate_ladder_timing``,
+    keyed by Re), as a line and a blank; nothing for a report stored without it."""
+    t = timing.get(re_)
     if not t:
         return []
     t_end, window = t["t_end_s"], t["average_window_s"]
