@@ -25,6 +25,12 @@ ST_BAND = (0.05, 0.5)   # St = f D / U of vortex shedding behind bluff bodies, c
 # (Re 100, D/dp 5) and 3 and 10 for the steady wake of quick_cylinder.toml (Re 20; on llvmpipe
 # and on the CPU); the largest of ~30 bins of pure noise reaches about 5-10 over their median
 MIN_SNR = 30.0
+# a St whose uncertainty exceeds half of it is not one frequency: over t = 30-45 s the D/dp 6.25
+# Re 100 wake at the edge of shedding gave "St 0.067 ± 0.047" (its halves peaking at St 0.142 and
+# 0.048, four periods in the window); every stored run that sheds stays below 0.25 of its St
+# but one window over a shedding still growing, whose first half peaks at the band's edge (0.501
+# against 0.175; docs/validation.md, "A St that is not one frequency")
+MAX_ST_RELATIVE_UNCERTAINTY = 0.5
 
 
 def detrended(time: np.ndarray, signal: np.ndarray) -> np.ndarray:
@@ -62,19 +68,23 @@ def _band_peak(freqs, power, lo: float, hi: float):
 
 
 def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_periods: float = 3.0,
-             min_amplitude: float = 0.02, min_snr: float = MIN_SNR, band=ST_BAND) -> dict:
+             min_amplitude: float = 0.02, min_snr: float = MIN_SNR, band=ST_BAND,
+             max_relative_uncertainty: float = MAX_ST_RELATIVE_UNCERTAINTY) -> dict:
     """Vortex shedding in the lift: St = f D / U with its uncertainty, or st None (steady wake).
 
     The peak is searched only inside the physical band ``band`` of St (0.05-0.5: shedding behind
     bluff bodies from Re ~ 50 up, confined or not), so particle noise at higher frequencies, which
     can hold more power than the shedding, does not hide it. The wake counts as shedding when the
     peak stands ``min_snr`` times above the band's median power, its amplitude (from the power
-    within two bins of the peak) is at least ``min_amplitude`` and the window holds at least
-    ``min_periods`` periods. The uncertainty of St is the larger of half a frequency bin (1/(2T))
-    and half the difference between the peaks of the window's two halves.
-    Returns {"st", "frequency_hz", "amplitude", "snr", "st_uncertainty"}.
+    within two bins of the peak) is at least ``min_amplitude``, the window holds at least
+    ``min_periods`` periods and the St is one frequency across the window: its uncertainty, the
+    larger of half a frequency bin (1/(2T)) and half the difference between the peaks of the
+    window's two halves, at most ``max_relative_uncertainty`` of the St.
+    Returns {"st", "frequency_hz", "amplitude", "snr", "st_uncertainty", "no_shedding"}, the last
+    None where the wake sheds, else why it does not count as shedding.
     """
-    out = {"st": None, "frequency_hz": None, "amplitude": 0.0, "snr": None, "st_uncertainty": None}
+    out = {"st": None, "frequency_hz": None, "amplitude": 0.0, "snr": None, "st_uncertainty": None,
+           "no_shedding": "fewer than 16 lift samples in the window"}
     n = len(cl)
     if n < 16:
         return out
@@ -82,6 +92,7 @@ def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_p
     to_f = u_ref / l_ref
     peak = _band_peak(freqs, power, band[0] * to_f, band[1] * to_f)
     if peak is None:
+        out["no_shedding"] = f"the window resolves fewer than 3 frequencies in St {band[0]:g}-{band[1]:g}"
         return out
     f_peak, k, snr = peak
     # amplitude of a sinusoid with the peak band's share of the variance
@@ -90,17 +101,31 @@ def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_p
     amplitude = math.sqrt(2.0 * (near / total if total > 0 else 0.0) * np.var(x))
     out.update(amplitude=amplitude, snr=snr)
     duration = time[-1] - time[0]
-    if snr < min_snr or amplitude < min_amplitude or f_peak * duration < min_periods:
+    if f_peak * duration < min_periods:
+        out["no_shedding"] = f"the window holds {f_peak * duration:.1f} periods of its peak (< {min_periods:g})"
+        return out
+    if snr < min_snr:
+        out["no_shedding"] = f"no shedding peak (the largest stands {snr:.0f} times the band's noise floor)"
+        return out
+    if amplitude < min_amplitude:
+        out["no_shedding"] = f"no shedding peak (its amplitude {amplitude:.3f} < {min_amplitude:g})"
         return out
     spread = 0.0
     half = n // 2
+    halves = None
     if half >= 16:
         halves = [_band_peak(*_spectrum(time[s], cl[s])[:2], band[0] * to_f, band[1] * to_f)
                   for s in (slice(0, half), slice(half, n))]
         if all(h is not None for h in halves):
             spread = 0.5 * abs(halves[0][0] - halves[1][0])
-    out.update(st=f_peak / to_f, frequency_hz=f_peak,
-               st_uncertainty=max(half_bin_strouhal(duration, l_ref, u_ref), spread / to_f))
+    st, uncertainty = f_peak / to_f, max(half_bin_strouhal(duration, l_ref, u_ref), spread / to_f)
+    if uncertainty > max_relative_uncertainty * st:
+        out["no_shedding"] = ("no one shedding frequency: the window's halves peak at St "
+                              f"{halves[0][0] / to_f:.3f} and {halves[1][0] / to_f:.3f}"
+                              if spread / to_f >= uncertainty else
+                              f"the window resolves St {st:.3f} only to ± {uncertainty:.3f}")
+        return out
+    out.update(st=st, frequency_hz=f_peak, st_uncertainty=uncertainty, no_shedding=None)
     return out
 
 
@@ -110,7 +135,7 @@ def half_bin_strouhal(duration: float, l_ref: float, u_ref: float) -> float:
     return (0.5 / duration) / (u_ref / l_ref)
 
 
-SHEDDING_KEYS = ("st", "st_uncertainty", "shedding_snr", "shedding_frequency_hz", "st_source")
+SHEDDING_KEYS = ("st", "st_uncertainty", "shedding_snr", "shedding_frequency_hz", "st_source", "no_shedding")
 
 
 def wake_shedding(bodies: list[dict]) -> dict:
@@ -167,7 +192,7 @@ SUMMARY_KEYS = ("cd", "cd_uncertainty", "cd_drift", "cd_pressure", "cd_viscous",
                 "cl_background", "cl_background_rms", "cl_mean", "cl_rms", "cl_amplitude",
                 "cl_amplitude_band",
                 "st", "st_uncertainty", "shedding_snr", "shedding_frequency_hz", "st_source",
-                "average_from_s", "average_to_s")
+                "no_shedding", "average_from_s", "average_to_s")
 
 
 def smoothed_amplitude(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float) -> float:
@@ -274,6 +299,7 @@ def summarise_forces(coeffs: dict, window: float, l_ref: float, u_ref: float, cl
         "st_uncertainty": shed["st_uncertainty"],
         "shedding_snr": shed["snr"],
         "shedding_frequency_hz": shed["frequency_hz"],
+        "no_shedding": shed["no_shedding"],
         "st_source": ("lift" if cl_vortex is None
                       else "vortex lift (lift minus the potential added-mass force)"),
         "average_from_s": float(t[sel][0]),

@@ -40,6 +40,32 @@ def test_a_frequency_outside_the_physical_band_is_not_shedding():
     assert shedding(t, cl, D, U)["st"] is None
 
 
+def test_a_peak_whose_halves_disagree_is_not_one_shedding_frequency():
+    # a wake at the edge of shedding: a slow oscillation over the window's first half and a faster,
+    # weaker one over its second; the whole window peaks at the slow one, four periods of it
+    t = np.arange(0.0, 15.0, 0.003)
+    f_slow, f_fast = 0.07 * U / D, 0.2 * U / D
+    cl = np.where(t < 7.5, 0.3 * np.sin(2 * np.pi * f_slow * t), 0.2 * np.sin(2 * np.pi * f_fast * t))
+    s = shedding(t, cl, D, U)
+    assert s["st"] is None and s["st_uncertainty"] is None
+    assert s["no_shedding"].startswith("no one shedding frequency")
+    # the same test lets a steady shedding through, with the reason cleared
+    steady = shedding(t, 0.2 * np.sin(2 * np.pi * f_fast * t), D, U)
+    assert steady["st"] == pytest.approx(0.2, abs=steady["st_uncertainty"]) and steady["no_shedding"] is None
+    # and with the rule relaxed the disagreeing window gives its St with the large uncertainty
+    loose = shedding(t, cl, D, U, max_relative_uncertainty=10.0)
+    assert loose["st"] is not None and loose["st_uncertainty"] > 0.5 * loose["st"]
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_wake_without_shedding_says_why(seed):
+    t, cl = _signal(0.2, 0.0, noise=0.5, seed=seed)
+    why = shedding(t, cl, D, U)["no_shedding"]
+    assert "noise floor" in why or "periods" in why or "amplitude" in why
+    t, cl = _signal(0.2, 0.3, noise=0.0, seconds=2.0)      # 1.6 periods
+    assert "periods" in shedding(t, cl, D, U)["no_shedding"]
+
+
 def test_the_summary_reports_st_with_uncertainty_and_snr():
     t, cl = _signal(0.18, 0.4, noise=0.3)
     coeffs = {"time": t, "cd": np.full_like(t, 1.4), "cl": cl, "cd_pressure": np.full_like(t, 1.0),

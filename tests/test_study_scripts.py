@@ -583,3 +583,33 @@ def test_resume_at_sound_speed_keeps_each_pressure_and_time_and_goes_on(tmp_path
     assert "is not after" in capsys.readouterr().err
     assert module.main([str(src), str(dst), "--sound-speed-factor", str(factor)]) == 2
     assert "already holds" in capsys.readouterr().err
+
+
+def test_the_shedding_survey_keeps_one_frequency_and_refuses_halves_that_disagree(tmp_path, capsys):
+    """shedding_survey: of two stored runs, one sheds at St 0.2 over its whole window (kept, small
+    relative uncertainty) and one switches from St 0.07 to a weaker St 0.2 half way (refused by
+    the rule, with the halves' peaks); a run without a force history is left out; a missing root
+    exits 2."""
+    tool = _script("shedding_survey")
+    t = np.arange(0.0, 15.0, 0.003)
+    lifts = {"steady": 0.2 * np.sin(2 * np.pi * 0.2 / 0.25 * t),
+             "switching": np.where(t < 7.5, 0.3 * np.sin(2 * np.pi * 0.07 / 0.25 * t),
+                                   0.2 * np.sin(2 * np.pi * 0.2 / 0.25 * t))}
+    for name, cl in [*lifts.items(), ("no_history", None)]:
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / "summary.json").write_text(json.dumps(
+            {"average_from_s": 0.0, "average_to_s": 15.0,
+             "scene": {"body": {"diameter": 0.25}, "inflow": {"velocity": 1.0}}}))
+        if cl is not None:
+            np.savetxt(folder / "forces.csv", np.column_stack([t, 0 * t, 0 * t, 0 * t + 1.4, cl]),
+                       delimiter=",", header="time,fx,fy,cd,cl", comments="")
+    out = tmp_path / "rows.json"
+    assert tool.main([str(tmp_path), "--json", str(out)]) == 0
+    rows = {Path(r["run"]).name: r for r in json.loads(out.read_text())}
+    assert set(rows) == {"steady", "switching"}
+    assert rows["steady"]["kept"] and rows["steady"]["relative_uncertainty"] < 0.1
+    assert not rows["switching"]["kept"] and rows["switching"]["relative_uncertainty"] > 0.5
+    assert "halves peak at St" in rows["switching"]["no_shedding"]
+    assert "| kept |" in capsys.readouterr().out
+    assert tool.main([str(tmp_path / "missing")]) == 2
