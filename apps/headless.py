@@ -486,7 +486,8 @@ def format_report(summary: dict) -> str:
         + (f" ({num(summary['cl_amplitude_band'])} in the shedding band St 0.05-0.5)"
            if summary.get("cl_amplitude_band") is not None else ""),
         f"St          {num(summary['st'])}" + (
-            f"  ({summary.get('no_shedding') or 'steady wake: no shedding peak'})" if summary["st"] is None else
+            f"  ({summary.get('no_shedding') or 'steady wake: no shedding peak'})"
+            if summary["st"] is None else
             f" ± {summary.get('st_uncertainty') or 0:.4f} "
             f"(peak {summary.get('shedding_snr') or 0:.0f} times the "
             f"band's noise floor" + (f"; {summary['st_source']}" if summary.get("st_source", "lift") != "lift"

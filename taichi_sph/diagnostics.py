@@ -102,7 +102,8 @@ def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_p
     out.update(amplitude=amplitude, snr=snr)
     duration = time[-1] - time[0]
     if f_peak * duration < min_periods:
-        out["no_shedding"] = f"the window holds {f_peak * duration:.1f} periods of its peak (< {min_periods:g})"
+        out["no_shedding"] = (f"the window holds {f_peak * duration:.1f} periods of its peak "
+                              f"(< {min_periods:g})")
         return out
     if snr < min_snr:
         out["no_shedding"] = f"no shedding peak (the largest stands {snr:.0f} times the band's noise floor)"
