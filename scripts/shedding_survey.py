@@ -1,46 +1,71 @@
-"""Every stored run's shedding detection, re-analysed with the current rule.
+"""Every stored run's shedding detection, re-analysed with the current rules.
 
 For each run folder under ROOT with a summary.json and a force history (forces.csv or
-forces.csv.gz), the lift over the summary's own averaging window goes through
-:func:`taichi_sph.diagnostics.shedding` once with the rule that a St's uncertainty be at most half
-of it and once without; runs where the lift shows a peak either way are listed, sorted by the
-relative uncertainty (uncertainty / St), with what the current rule says.
+forces.csv.gz), the lift of each body (its ``*_cl`` column, or ``cl`` for one body) over the
+summary's own averaging window goes through :func:`taichi_sph.diagnostics.shedding` twice: without
+the test that the window's peak stands out in each half of the window, and with it (the current
+detection). Bodies whose lift shows a peak without that test are listed, sorted by the weaker
+half's peak over its noise floor, with what the current detection says. A heaving body's St
+comes from its vortex lift, which the history does not hold: those runs are left out.
 
     python scripts/shedding_survey.py assets [--json FILE]
 """
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
 import sys
 from pathlib import Path
 
-from taichi_sph.diagnostics import shedding
-from taichi_sph_apps.validation_io import load_forces
+import numpy as np
+
+from taichi_sph.diagnostics import MAX_ST_RELATIVE_UNCERTAINTY, shedding
+from taichi_sph.scene import scene_from_dict
 
 
-def survey_run(folder: Path) -> dict | None:
-    """The run's St without and with the relative-uncertainty rule, or None without a history."""
+def _lifts(path: Path) -> dict[str, np.ndarray] | None:
+    """time and each body's C_L column of a force history, or None where it cannot be read."""
+    try:
+        with (open(path) if path.suffix == ".csv" else gzip.open(path, "rt")) as f:
+            header = f.readline().strip().split(",")
+        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError):
+        return None
+    columns = {name: table[:, i] for i, name in enumerate(header)}
+    lifts = {name[: -len("_cl")] if name != "cl" else "body": col for name, col in columns.items()
+             if name == "cl" or name.endswith("_cl")}
+    return {"time": columns["time"], **lifts} if "time" in columns else None
+
+
+def survey_run(folder: Path) -> list[dict]:
+    """One row per body whose lift shows a peak without the halves' test."""
+    history = next((p for p in (folder / "forces.csv", folder / "forces.csv.gz") if p.exists()), None)
     try:
         summary = json.loads((folder / "summary.json").read_text())
-        l_ref = summary["scene"]["body"]["diameter"]
-        u_ref = summary["scene"]["inflow"]["velocity"]
-        start, end = summary["average_from_s"], summary["average_to_s"]
+        scene = scene_from_dict(summary["scene"])
+        start, end = float(summary["average_from_s"]), float(summary["average_to_s"])
     except (OSError, ValueError, KeyError, TypeError):
-        return None
-    forces = load_forces(folder) if start is not None else None
-    if forces is None:
-        return None
-    time = forces["time"]
+        return []
+    lifts = _lifts(history) if history is not None else None
+    if lifts is None or any(b.heave_amplitude for b in scene.bodies):
+        return []
+    time = lifts.pop("time")
     sel = (time >= start - 1e-9) & (time <= end + 1e-9)
-    loose = shedding(time[sel], forces["cl"][sel], l_ref, u_ref, max_relative_uncertainty=float("inf"))
-    if loose["st"] is None:
-        return None
-    rule = shedding(time[sel], forces["cl"][sel], l_ref, u_ref)
-    return {"run": str(folder), "st": loose["st"], "st_uncertainty": loose["st_uncertainty"],
-            "relative_uncertainty": loose["st_uncertainty"] / loose["st"], "snr": loose["snr"],
-            "periods": loose["frequency_hz"] * float(time[sel][-1] - time[sel][0]),
-            "kept": rule["st"] is not None, "no_shedding": rule["no_shedding"]}
+    rows = []
+    diameters = {name: b.diameter for name, b in zip(scene.body_names, scene.bodies)}
+    for name, cl in lifts.items():
+        l_ref = diameters.get(name, scene.l_ref)
+        loose = shedding(time[sel], cl[sel], l_ref, scene.u_ref, max_relative_uncertainty=np.inf)
+        if loose["st"] is None:
+            continue
+        rule = shedding(time[sel], cl[sel], l_ref, scene.u_ref)
+        rows.append({"run": str(folder), "body": name, "st": loose["st"],
+                     "st_uncertainty": loose["st_uncertainty"], "snr": loose["snr"],
+                     "relative_uncertainty": loose["st_uncertainty"] / loose["st"],
+                     "periods": loose["frequency_hz"] * float(time[sel][-1] - time[sel][0]),
+                     "kept": rule["st"] is not None, "no_shedding": rule["no_shedding"]})
+    return rows
 
 
 def main(argv=None) -> int:
@@ -51,13 +76,15 @@ def main(argv=None) -> int:
     if not args.root.is_dir():
         print(f"error: {args.root} is not a folder", file=sys.stderr)
         return 2
-    rows = [r for r in (survey_run(s.parent) for s in sorted(args.root.rglob("summary.json"))) if r]
+    rows = [r for s in sorted(args.root.rglob("summary.json")) for r in survey_run(s.parent)]
     rows.sort(key=lambda r: r["relative_uncertainty"])
-    print("| run | St | ± | relative | periods | peak / floor | current rule |")
-    print("|---|---|---|---|---|---|---|")
+    print(f"| run | body | St | ± | ± / St (test: {MAX_ST_RELATIVE_UNCERTAINTY:g}) | periods | peak / floor "
+          "| current detection |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['run']} | {r['st']:.4f} | {r['st_uncertainty']:.4f} | {r['relative_uncertainty']:.2f} "
-              f"| {r['periods']:.1f} | {r['snr']:.0f} | {'kept' if r['kept'] else r['no_shedding']} |")
+        print(f"| {r['run']} | {r['body']} | {r['st']:.4f} | {r['st_uncertainty']:.4f} "
+              f"| {r['relative_uncertainty']:.2f} | {r['periods']:.1f} | {r['snr']:.0f} "
+              f"| {'kept' if r['kept'] else r['no_shedding']} |")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1) + "\n")
     return 0

@@ -27,9 +27,8 @@ ST_BAND = (0.05, 0.5)   # St = f D / U of vortex shedding behind bluff bodies, c
 MIN_SNR = 30.0
 # a St whose uncertainty exceeds half of it is not one frequency: over t = 30-45 s the D/dp 6.25
 # Re 100 wake at the edge of shedding gave "St 0.067 ± 0.047" (its halves peaking at St 0.142 and
-# 0.048, four periods in the window); every stored run that sheds stays below 0.25 of its St
-# but one window over a shedding still growing, whose first half peaks at the band's edge (0.501
-# against 0.175; docs/validation.md, "A St that is not one frequency")
+# 0.048, four periods in the window); every stored run that sheds stays below a quarter of its St
+# (scripts/shedding_survey.py; docs/validation.md, "A St that is not one frequency")
 MAX_ST_RELATIVE_UNCERTAINTY = 0.5
 
 
@@ -49,22 +48,34 @@ def _spectrum(time: np.ndarray, signal: np.ndarray):
     return np.fft.rfftfreq(n, dt), power, x
 
 
-def _band_peak(freqs, power, lo: float, hi: float):
-    """(sub-bin peak frequency, peak index, snr) of the largest peak with lo <= f <= hi, or None.
+def _refined(power, k: int) -> float:
+    """Bin ``k`` moved to the vertex of a parabola through the log power of bins k-1, k, k+1,
+    clamped to half a bin either way (an edge bin that is not a local maximum would move out)."""
+    a, b, c = np.log(power[k - 1: k + 2] + 1e-300)
+    shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+    return k + min(max(shift, -0.5), 0.5)
+
+
+def _band_bins(freqs, lo: float, hi: float) -> np.ndarray:
+    """The bins with lo <= f <= hi that have a neighbour on either side."""
+    inside = np.flatnonzero((freqs >= lo) & (freqs <= hi))
+    return inside[(inside >= 1) & (inside < len(freqs) - 1)]
+
+
+def _band_peak(freqs, power, lo: float, hi: float, min_bins: int = 3):
+    """(sub-bin peak frequency, peak index, snr) of the largest peak with lo <= f <= hi, or None
+    where fewer than ``min_bins`` bins lie there.
 
     The peak bin is refined by a parabola through the log power of the three bins around it; the
     signal-to-noise ratio is the peak's power over the median power of the band (the noise floor
     there: a narrow peak does not move a median)."""
-    inside = np.flatnonzero((freqs >= lo) & (freqs <= hi))
-    inside = inside[(inside >= 1) & (inside < len(power) - 1)]
-    if len(inside) < 3:
+    inside = _band_bins(freqs, lo, hi)
+    if len(inside) < max(min_bins, 1):
         return None
     k = int(inside[np.argmax(power[inside])])
-    a, b, c = np.log(power[k - 1: k + 2] + 1e-300)
-    shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
     floor = float(np.median(power[inside]))
     snr = float(power[k] / floor) if floor > 0 else math.inf
-    return (k + shift) * (freqs[1] - freqs[0]), k, snr
+    return _refined(power, k) * (freqs[1] - freqs[0]), k, snr
 
 
 def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_periods: float = 3.0,
@@ -77,9 +88,11 @@ def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_p
     can hold more power than the shedding, does not hide it. The wake counts as shedding when the
     peak stands ``min_snr`` times above the band's median power, its amplitude (from the power
     within two bins of the peak) is at least ``min_amplitude``, the window holds at least
-    ``min_periods`` periods and the St is one frequency across the window: its uncertainty, the
-    larger of half a frequency bin (1/(2T)) and half the difference between the peaks of the
-    window's two halves, at most ``max_relative_uncertainty`` of the St.
+    ``min_periods`` periods, and the peak is one frequency across the window. The uncertainty of
+    St is the larger of half a frequency bin (1/(2T)) and half the difference between the peaks
+    of the window's two halves, each searched within an octave of the whole window's peak (f/2 to
+    2 f: the lift's third harmonic, which can outweigh a half's growing shedding near the band's
+    top, is not another frequency); it must be at most ``max_relative_uncertainty`` of the St.
     Returns {"st", "frequency_hz", "amplitude", "snr", "st_uncertainty", "no_shedding"}, the last
     None where the wake sheds, else why it does not count as shedding.
     """
@@ -90,7 +103,8 @@ def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_p
         return out
     freqs, power, x = _spectrum(time, cl)
     to_f = u_ref / l_ref
-    peak = _band_peak(freqs, power, band[0] * to_f, band[1] * to_f)
+    lo, hi = band[0] * to_f, band[1] * to_f
+    peak = _band_peak(freqs, power, lo, hi)
     if peak is None:
         out["no_shedding"] = f"the window resolves fewer than 3 frequencies in St {band[0]:g}-{band[1]:g}"
         return out
@@ -101,25 +115,26 @@ def shedding(time: np.ndarray, cl: np.ndarray, l_ref: float, u_ref: float, min_p
     amplitude = math.sqrt(2.0 * (near / total if total > 0 else 0.0) * np.var(x))
     out.update(amplitude=amplitude, snr=snr)
     duration = time[-1] - time[0]
-    if f_peak * duration < min_periods:
-        out["no_shedding"] = (f"the window holds {f_peak * duration:.1f} periods of its peak "
-                              f"(< {min_periods:g})")
-        return out
     if snr < min_snr:
-        out["no_shedding"] = f"no shedding peak (the largest stands {snr:.0f} times the band's noise floor)"
+        out["no_shedding"] = f"no shedding peak: the largest stands {snr:.0f} times the band's noise floor"
         return out
     if amplitude < min_amplitude:
-        out["no_shedding"] = f"no shedding peak (its amplitude {amplitude:.3f} < {min_amplitude:g})"
+        out["no_shedding"] = f"no shedding peak: its amplitude {amplitude:.3f} is below {min_amplitude:g}"
         return out
-    spread = 0.0
+    if f_peak * duration < min_periods:
+        out["no_shedding"] = (f"the window holds {f_peak * duration:.1f} periods of its peak, "
+                              f"fewer than {min_periods:g}")
+        return out
+    spread, halves = 0.0, None
     half = n // 2
-    halves = None
     if half >= 16:
-        halves = [_band_peak(*_spectrum(time[s], cl[s])[:2], band[0] * to_f, band[1] * to_f)
+        octave = (max(lo, 0.5 * f_peak), min(hi, 2.0 * f_peak))
+        halves = [_band_peak(*_spectrum(time[s], cl[s])[:2], *octave, min_bins=1)
                   for s in (slice(0, half), slice(half, n))]
         if all(h is not None for h in halves):
             spread = 0.5 * abs(halves[0][0] - halves[1][0])
-    st, uncertainty = f_peak / to_f, max(half_bin_strouhal(duration, l_ref, u_ref), spread / to_f)
+    st = f_peak / to_f
+    uncertainty = max(half_bin_strouhal(duration, l_ref, u_ref), spread / to_f)
     if uncertainty > max_relative_uncertainty * st:
         out["no_shedding"] = ("no one shedding frequency: the window's halves peak at St "
                               f"{halves[0][0] / to_f:.3f} and {halves[1][0] / to_f:.3f}"
@@ -145,11 +160,14 @@ def wake_shedding(bodies: list[dict]) -> dict:
     wake shed at one frequency, and a body that does not shed itself can show another's harmonic
     instead: the tandem pair's upstream cylinder, sheltered 3 D ahead of the one that sheds, has
     its largest band peak at 3 times the downstream cylinder's shedding (D/dp 10, 2026-12-22).
-    Returns the :data:`SHEDDING_KEYS` of that body, ``st_source`` naming it; {} for one body or
-    none with a peak (the first body's stands)."""
+    Returns the :data:`SHEDDING_KEYS` of that body, ``st_source`` naming it; {} for one body;
+    for several of which none sheds, each body's reason in ``no_shedding``."""
     shedding_bodies = [b for b in bodies if b.get("st") is not None]
-    if len(bodies) < 2 or not shedding_bodies:
+    if len(bodies) < 2:
         return {}
+    if not shedding_bodies:
+        return {"no_shedding": "; ".join(f"{b['name']}: {b.get('no_shedding') or 'no shedding peak'}"
+                                         for b in bodies)}
     strongest = max(shedding_bodies, key=lambda b: b.get("cl_amplitude_band") or 0.0)
     return {**{k: strongest.get(k) for k in SHEDDING_KEYS},
             "st_source": f"{strongest['name']}'s {strongest.get('st_source') or 'lift'}"}

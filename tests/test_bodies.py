@@ -82,7 +82,10 @@ def test_the_wake_st_of_several_bodies_is_the_strongest_shedder_s():
     assert wake["st"] == 0.125 and wake["st_source"] == "downstream's lift"
     assert set(wake) == set(SHEDDING_KEYS)
     assert wake_shedding([body("a", None, 0.3), body("b", 0.2, 0.01)])["st"] == 0.2   # only b has a peak
-    assert wake_shedding([body("a", None, 0.3), body("b", None, 0.01)]) == {}
+    quiet = [{**body("a", None, 0.3), "no_shedding": "no shedding peak: the largest stands 3 times"},
+             body("b", None, 0.01)]
+    assert wake_shedding(quiet) == {"no_shedding": "a: no shedding peak: the largest stands 3 times; "
+                                                   "b: no shedding peak"}
     assert wake_shedding([upstream]) == {}   # one body: its own
 
 

@@ -41,29 +41,56 @@ def test_a_frequency_outside_the_physical_band_is_not_shedding():
 
 
 def test_a_peak_whose_halves_disagree_is_not_one_shedding_frequency():
-    # a wake at the edge of shedding: a slow oscillation over the window's first half and a faster,
-    # weaker one over its second; the whole window peaks at the slow one, four periods of it
+    # a wake at the edge of shedding (as the D/dp 6.25 Re 100 rung over 30-45 s): an oscillation at
+    # St 0.14 over the window's first half and a stronger one at St 0.055 over its second; the
+    # whole window peaks near the slow one (four periods of it), the halves an octave apart
     t = np.arange(0.0, 15.0, 0.003)
-    f_slow, f_fast = 0.07 * U / D, 0.2 * U / D
-    cl = np.where(t < 7.5, 0.3 * np.sin(2 * np.pi * f_slow * t), 0.2 * np.sin(2 * np.pi * f_fast * t))
+    f_fast, f_slow = 0.14 * U / D, 0.055 * U / D
+    cl = np.where(t < 7.5, 0.2 * np.sin(2 * np.pi * f_fast * t), 0.3 * np.sin(2 * np.pi * f_slow * t))
     s = shedding(t, cl, D, U)
     assert s["st"] is None and s["st_uncertainty"] is None
     assert s["no_shedding"].startswith("no one shedding frequency")
     # the same test lets a steady shedding through, with the reason cleared
     steady = shedding(t, 0.2 * np.sin(2 * np.pi * f_fast * t), D, U)
-    assert steady["st"] == pytest.approx(0.2, abs=steady["st_uncertainty"]) and steady["no_shedding"] is None
+    assert steady["st"] == pytest.approx(0.14, abs=steady["st_uncertainty"]) and steady["no_shedding"] is None
     # and with the rule relaxed the disagreeing window gives its St with the large uncertainty
     loose = shedding(t, cl, D, U, max_relative_uncertainty=10.0)
     assert loose["st"] is not None and loose["st_uncertainty"] > 0.5 * loose["st"]
 
 
+def test_a_third_harmonic_at_the_band_s_top_is_not_another_frequency():
+    # a shedding still growing: over the window's first half the lift's third harmonic (St 0.525,
+    # just above the band) outweighs the weak fundamental at St 0.175 and leaks into the band's
+    # top bin; the halves are compared within an octave of the window's peak, so the St stands
+    t = np.arange(0.0, 12.0, 0.003)
+    f0 = 0.175 * U / D
+    weak, strong = 0.05 * np.sin(2 * np.pi * f0 * t), 0.3 * np.sin(2 * np.pi * f0 * t)
+    harmonic = 0.4 * np.sin(2 * np.pi * 3 * f0 * t)
+    cl = np.where(t < 6.0, weak + harmonic, strong + 0.1 * harmonic)
+    s = shedding(t, cl, D, U)
+    assert s["no_shedding"] is None
+    assert s["st"] == pytest.approx(0.175, abs=s["st_uncertainty"]) and s["st_uncertainty"] < 0.02
+
+
 @pytest.mark.parametrize("seed", [1, 2])
 def test_a_wake_without_shedding_says_why(seed):
     t, cl = _signal(0.2, 0.0, noise=0.5, seed=seed)
-    why = shedding(t, cl, D, U)["no_shedding"]
-    assert "noise floor" in why or "periods" in why or "amplitude" in why
-    t, cl = _signal(0.2, 0.3, noise=0.0, seconds=2.0)      # 1.6 periods
-    assert "periods" in shedding(t, cl, D, U)["no_shedding"]
+    assert shedding(t, cl, D, U)["no_shedding"].startswith("no shedding peak: the largest stands")
+    t, cl = _signal(0.2, 0.005, noise=0.0)
+    assert "amplitude 0.005 is below 0.02" in shedding(t, cl, D, U)["no_shedding"]
+    t, cl = _signal(0.06, 0.3, noise=0.0, seconds=10.0)    # St 0.06 over 10 s: under 3 periods
+    assert "2.5 periods of its peak, fewer than 3" in shedding(t, cl, D, U)["no_shedding"]
+    assert "fewer than 16" in shedding(t[:10], cl[:10], D, U)["no_shedding"]
+
+
+def test_the_summary_says_why_its_wake_does_not_shed_and_the_report_prints_it():
+    from taichi_sph.diagnostics import SUMMARY_KEYS
+    t, cl = _signal(0.2, 0.0, noise=0.5)
+    coeffs = {"time": t, "cd": np.full_like(t, 2.4), "cl": cl, "cd_pressure": np.full_like(t, 1.4),
+              "cd_viscous": np.full_like(t, 1.0)}
+    out = summarise_forces(coeffs, 10.0, D, U)
+    assert set(out) == set(SUMMARY_KEYS)
+    assert out["st"] is None and out["no_shedding"].startswith("no shedding peak")
 
 
 def test_the_summary_reports_st_with_uncertainty_and_snr():

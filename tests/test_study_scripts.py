@@ -587,14 +587,14 @@ def test_resume_at_sound_speed_keeps_each_pressure_and_time_and_goes_on(tmp_path
 
 def test_the_shedding_survey_keeps_one_frequency_and_refuses_halves_that_disagree(tmp_path, capsys):
     """shedding_survey: of two stored runs, one sheds at St 0.2 over its whole window (kept, small
-    relative uncertainty) and one switches from St 0.07 to a weaker St 0.2 half way (refused by
-    the rule, with the halves' peaks); a run without a force history is left out; a missing root
+    relative uncertainty) and one switches from St 0.14 to a stronger St 0.055 half way (refused
+    by the rule, with the halves' peaks); a run without a force history is left out; a missing root
     exits 2."""
     tool = _script("shedding_survey")
     t = np.arange(0.0, 15.0, 0.003)
     lifts = {"steady": 0.2 * np.sin(2 * np.pi * 0.2 / 0.25 * t),
-             "switching": np.where(t < 7.5, 0.3 * np.sin(2 * np.pi * 0.07 / 0.25 * t),
-                                   0.2 * np.sin(2 * np.pi * 0.2 / 0.25 * t))}
+             "switching": np.where(t < 7.5, 0.2 * np.sin(2 * np.pi * 0.14 / 0.25 * t),
+                                   0.3 * np.sin(2 * np.pi * 0.055 / 0.25 * t))}
     for name, cl in [*lifts.items(), ("no_history", None)]:
         folder = tmp_path / name
         folder.mkdir()
