@@ -88,7 +88,7 @@ def render_bodies(rows: list[dict]) -> list[str]:
 
     L = ["## 7. Bodies (accurate scheme)", "",
          "The body scenes of `assets/scenes/` as shipped (D/dp 10 in the free stream), and the two "
-         "that miss a target there again at D/dp 15 (cases `_D15`, run on their own; "
+         "whose C_D misses its target there again at D/dp 15 (cases `_D15`, run on their own; "
          "docs/bodies.md has the set-ups and the analysis). Targets: C_D and mean C_L within "
          f"{100 * TARGETS['cd']:.0f} %, St within {100 * TARGETS['st']:.0f} % of the reference; "
          "'–' where no reference value was found in a text we could read. 'St resolved to': "

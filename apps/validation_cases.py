@@ -244,7 +244,7 @@ def accurate_cases(quick: bool = False) -> list[Case]:
 def body_cases() -> list[Case]:
     """The bodies' validation scenes (docs/bodies.md), at their shipped resolution: the rotating
     cylinder at three spin ratios, the heaving cylinder near lock-in, the tandem pair and the
-    square in a channel."""
+    square in a channel; and the two that miss the C_D target there one rung finer."""
     rotating = str(SCENES / "rotating_cylinder_re100.toml")
     # at alpha = 0.5 the shedding still grows at t = 25 s (docs/bodies.md, the 2.5 s block table),
     # so that case runs to 60 s and averages over the last 30 s, after its shedding has saturated
@@ -265,7 +265,7 @@ def body_cases() -> list[Case]:
                         ("square", "square_cylinder_channel.toml")):
         cases.append(Case(f"body_{kind}", "bodies", str(SCENES / scene), overrides.get(kind, {}),
                           {"kind": kind}))
-    # one rung finer, D/dp 15, for the two cases that miss at D/dp 10 (over an hour each here: run
+    # one rung finer, D/dp 15, for the two cases whose C_D misses at D/dp 10 (over an hour each: run
     # on their own and added with --add-run); the square's wake turned asymmetric from t = 22 s at
     # D/dp 15 and its drag still rose at 40 s (docs/bodies.md), so it runs to 60 s over the last 30
     fine = {"dp": 0.25 / 15}
