@@ -269,15 +269,16 @@ def body_cases() -> list[Case]:
     # on their own and added with --add-run); the square's wake turned asymmetric from t = 22 s at
     # D/dp 15 and its drag still rose at 40 s (docs/bodies.md), so it runs to 60 s over the last 30
     fine = {"dp": 0.25 / 15}
-    cases.append(Case("body_rotating_a0.5_D15", "bodies", rotating, {"body.spin": 0.5, **longer[0.5], **fine},
-                      {"kind": "rotating", "spin": 0.5, "re": 100}))
-    cases.append(Case("body_square_D15", "bodies", str(SCENES / "square_cylinder_channel.toml"),
-                      {**fine, "t_end": 60.0, "output.average_window": 30.0}, {"kind": "square"}))
-    for case in cases[-2:]:
+    finer = [Case("body_rotating_a0.5_D15", "bodies", rotating, {"body.spin": 0.5, **longer[0.5], **fine},
+                  {"kind": "rotating", "spin": 0.5, "re": 100}),
+             Case("body_square_D15", "bodies", str(SCENES / "square_cylinder_channel.toml"),
+                  {**fine, "t_end": 60.0, "output.average_window": 30.0}, {"kind": "square"})]
+    for case in finer:
         if case.cost() > LONG_CASE:
             case.meta["skip"] = (f"not run: {case.cost():.2g} particle-steps; run it on its own and add it "
                                  "with --add-run")
-    return cases
+    # each finer case right after its shipped one, so that the report's rows pair them
+    return [c for base in cases for c in [base] + [f for f in finer if f.name == f"{base.name}_D15"]]
 
 
 def _canonical(obj) -> str:

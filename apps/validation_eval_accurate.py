@@ -199,8 +199,12 @@ def add_runs_to_data(data: dict, folders, cases) -> list[str]:
             if "bodies" not in data["accurate"]:   # a report written before the bodies were cases
                 data["accurate"]["bodies"] = body_rows([c for c in cases if c.group == "bodies"],
                                                        CaseOutputs({}, folder / "no-cases"))
-            data["accurate"]["bodies"] = [body_row(case, one) if r["case"] == case.name else r
-                                          for r in data["accurate"]["bodies"]]
+            # the run replaces its case's row, or is a new row (a case added since), in the cases' order
+            rows = {r["case"]: r for r in data["accurate"]["bodies"]}
+            rows[case.name] = body_row(case, one)
+            order = [c.name for c in cases if c.group == "bodies"]
+            data["accurate"]["bodies"] = ([rows[n] for n in order if n in rows]
+                                          + [r for n, r in rows.items() if n not in order])
             filled.append(case.name)
             continue
         if case.group == "ablation":   # its block is rebuilt below, after the ladder (its baseline)

@@ -413,3 +413,31 @@ def test_richardson_of_st_needs_differences_the_runs_resolve():
     mixed = levels((0.1759, 0.1756, 0.1754), 0.0083)
     del mixed[-1]["st_uncertainty"]
     assert ladder_block(100, mixed)["richardson_st"]["order"] is None
+
+
+def test_a_body_case_new_since_the_stored_report_is_added_as_its_own_row(report, tmp_path):
+    """`--add-run` with a body case that the stored report has no row for (a case added since, as
+    the D/dp 15 square): its row joins the section in the cases' order, and the stored rows stay."""
+    from taichi_sph_apps.validation_report import main
+    data, by_name, folder = _stored_report(report, tmp_path)
+    stored = json.loads((folder / "validation.json").read_text())
+    if not stored["accurate"].get("bodies"):
+        pytest.skip("the report fixture has no body cases")
+    before = [r["case"] for r in stored["accurate"]["bodies"] if r["case"] != "body_square_D15"]
+    stored["accurate"]["bodies"] = [r for r in stored["accurate"]["bodies"] if r["case"] != "body_square_D15"]
+    (folder / "validation.json").write_text(json.dumps(stored))
+    run = tmp_path / "square_D15"
+    run.mkdir()
+    square = ref.SQUARE_CHANNEL_RE100
+    (run / "summary.json").write_text(json.dumps(_summary(by_name["body_square_D15"], cd=square["cd"] * 0.985,
+                                                          cl_mean=-0.03, st=square["st"] * 1.02,
+                                                          st_uncertainty=0.004, wall_time_s=6000.0)))
+    assert main([str(folder), "--add-run", str(run)]) == 0
+    rows = json.loads((folder / "validation.json").read_text())["accurate"]["bodies"]
+    names = [r["case"] for r in rows]
+    assert [n for n in names if n != "body_square_D15"] == before
+    assert names.index("body_square_D15") == names.index("body_square") + 1
+    added = rows[names.index("body_square_D15")]
+    assert added["err_cd"] == pytest.approx(-0.015) and added["pass_cd"]
+    assert added["d_over_dp"] == pytest.approx(15)
+    assert "| body_square_D15 |" in (folder / "report.md").read_text()
