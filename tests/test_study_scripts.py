@@ -613,3 +613,25 @@ def test_the_shedding_survey_keeps_one_frequency_and_refuses_halves_that_disagre
     assert "halves peak at St" in rows["switching"]["no_shedding"]
     assert "| kept |" in capsys.readouterr().out
     assert tool.main([str(tmp_path / "missing")]) == 2
+
+
+def test_the_shedding_survey_reads_each_body_s_lift_of_a_run_with_several(tmp_path):
+    """shedding_survey on a tandem pair's history: the upstream body's lift is noise-free and flat
+    (no row), the downstream body's sheds at St 0.12 (its own row, named, kept)."""
+    tool = _script("shedding_survey")
+    scene = load_scene(SCENES / "tandem_cylinders_re100.toml")
+    t = np.arange(0.0, 30.0, 0.005)
+    upstream, downstream = 0 * t, 0.3 * np.sin(2 * np.pi * 0.12 / 0.25 * t)
+    folder = tmp_path / "pair"
+    folder.mkdir()
+    (folder / "summary.json").write_text(json.dumps(
+        {"average_from_s": 0.0, "average_to_s": 30.0, "scene": scene.to_dict()}))
+    zero = 0 * t
+    np.savetxt(folder / "forces.csv", np.column_stack([t, zero, zero, zero + 1.2, upstream,
+                                                       zero, zero, zero, downstream]),
+               delimiter=",", comments="",
+               header="time,upstream_fx,upstream_fy,upstream_cd,upstream_cl,"
+                      "downstream_fx,downstream_fy,downstream_cd,downstream_cl")
+    rows = tool.survey_run(folder)
+    assert [r["body"] for r in rows] == ["downstream"]
+    assert rows[0]["kept"] and rows[0]["st"] == pytest.approx(0.12, abs=rows[0]["st_uncertainty"])
