@@ -506,6 +506,11 @@ def check_consistency(scene: Scene) -> None:
     if scene.more_bodies and not scene.has_body:
         raise SceneError("body.shape: the first body of a [[body]] array cannot be none")
     _check_bodies(scene)
+    nu = scene.viscosity
+    if not (math.isfinite(nu) and nu > 0.0):   # U D / Re under- or overflows for extreme inputs
+        raise SceneError(f"re: {scene.re:g} with a reference speed of {scene.u_ref:g} m/s and length "
+                         f"{scene.l_ref:g} m gives a kinematic viscosity of {nu:g} m^2/s; it must be "
+                         "positive and finite")
     layer = scene.accurate.shifting_body_layer
     if scene.accurate.shifting_near_body != "full" and layer > 2.0 * scene.sph.h_factor:
         raise SceneError(f"accurate.shifting_body_layer: {layer} dp reaches beyond the kernel support "

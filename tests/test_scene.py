@@ -121,6 +121,13 @@ def test_loader_never_crashes_on_random_overrides(key, value):
         assert isinstance(scene, Scene) and dataclasses.is_dataclass(scene)
 
 
+def test_a_speed_so_small_that_the_viscosity_underflows_is_refused_in_one_line():
+    """inflow.velocity 2.2e-308 m/s (found by the test above): U D / Re underflows to 0, which
+    divided the viscous step limit by zero; it is a SceneError now."""
+    with pytest.raises(SceneError, match="kinematic viscosity of 0 m\\^2/s"):
+        load_scene(None, {"inflow.velocity": 2.2250738585072014e-308})
+
+
 _TOML_PIECES = st.sampled_from(["dp = ", "re = ", "[domain]\n", "[body]\n", "[nosuch]\n", "width = ", "= 3\n",
                                 "0.02\n", "-1\n", "\"x\"\n", "true\n", "[1, 2]\n", "{a = 1}\n", "nan\n",
                                 "1e400\n", "\n", "#c\n", "[[domain]]\n", "t_end = 0\n", "shape = \"none\"\n",
