@@ -205,10 +205,7 @@ def accurate_cases(quick: bool = False) -> list[Case]:
             meta = {"re": re, "dp": UNBOUNDED_FINE_DP, "d_over_dp": 0.25 / UNBOUNDED_FINE_DP, "width_d": 40.0}
             case = Case(f"accurate_unbounded_re{re}_D{0.25 / UNBOUNDED_FINE_DP:g}", "accurate_unbounded",
                         wide, fine, meta)
-            if case.cost() > LONG_CASE:
-                meta["skip"] = (f"not run: {case.cost():.2g} particle-steps; run it on its own and add it "
-                                "with validation_report --add-run")
-            cases.append(case)
+            cases.append(_run_on_its_own_if_long(case))
         if re == 20 and not quick:   # confinement: the same case with the side walls 20 D and 80 D apart
             for width in CONFINEMENT_WIDTHS:
                 ovw = {**ov, "domain.width": width, "body.center_y": width / 2}
@@ -239,6 +236,15 @@ def accurate_cases(quick: bool = False) -> list[Case]:
             cases.append(Case(f"schafer_turek_{scheme}_D{0.1 / dp:g}", "schafer_turek", st, ov,
                               {"scheme": scheme, "dp": dp, "d_over_dp": 0.1 / dp}))
     return cases
+
+
+def _run_on_its_own_if_long(case: Case) -> Case:
+    """``case``, marked skip in the full set when it costs more than :data:`LONG_CASE` (over an hour
+    here): such a case is run on its own and added with ``validation_report --add-run``."""
+    if case.cost() > LONG_CASE:
+        case.meta["skip"] = (f"not run: {case.cost():.2g} particle-steps; run it on its own and add it "
+                             "with validation_report --add-run")
+    return case
 
 
 def body_cases() -> list[Case]:
@@ -273,10 +279,7 @@ def body_cases() -> list[Case]:
                   {"kind": "rotating", "spin": 0.5, "re": 100}),
              Case("body_square_D15", "bodies", str(SCENES / "square_cylinder_channel.toml"),
                   {**fine, "t_end": 60.0, "output.average_window": 30.0}, {"kind": "square"})]
-    for case in finer:
-        if case.cost() > LONG_CASE:
-            case.meta["skip"] = (f"not run: {case.cost():.2g} particle-steps; run it on its own and add it "
-                                 "with --add-run")
+    finer = [_run_on_its_own_if_long(case) for case in finer]
     # each finer case right after its shipped one, so that the report's rows pair them
     return [c for base in cases for c in [base] + [f for f in finer if f.name == f"{base.name}_D15"]]
 

@@ -6,6 +6,7 @@ forces.csv, final_state.npz, written by ``taichi-sph run``); nothing here compar
 """
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import subprocess
@@ -47,17 +48,30 @@ def load_state(folder: Path) -> dict | None:
         return None
 
 
-def load_forces(folder: Path) -> dict | None:
-    """forces.csv of a case folder (or its gzipped copy, forces.csv.gz, as stored in assets/): time,
-    C_D and C_L columns, or None."""
+def force_columns(folder: Path) -> dict[str, np.ndarray] | None:
+    """Every column of a case folder's forces.csv (or its gzipped copy, forces.csv.gz, as stored in
+    assets/) by its header name, in the file's order (a run with several bodies has NAME_cd,
+    NAME_cl, ... for each), or None where there is none or it cannot be read."""
     path = next((p for p in (folder / "forces.csv", folder / "forces.csv.gz") if p.exists()), None)
     if path is None:
         return None
     try:
+        with (gzip.open(path, "rt") if path.suffix == ".gz" else open(path)) as f:
+            header = f.readline().strip().split(",")
         table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     except (OSError, ValueError):
         return None
-    return {"time": table[:, 0], "cd": table[:, 3], "cl": table[:, 4]}
+    return {name: table[:, i] for i, name in enumerate(header)}
+
+
+def load_forces(folder: Path) -> dict | None:
+    """forces.csv of a case folder (:func:`force_columns`): time, C_D and C_L columns (the first
+    body's where there are several), or None."""
+    columns = force_columns(folder)
+    if columns is None:
+        return None
+    time, _, _, cd, cl = list(columns.values())[:5]
+    return {"time": time, "cd": cd, "cl": cl}
 
 
 def _int_keys(obj):

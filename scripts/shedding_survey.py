@@ -3,9 +3,9 @@
 For each run folder under ROOT with a summary.json and a force history (forces.csv or
 forces.csv.gz), the lift of each body (its ``*_cl`` column, or ``cl`` for one body) over the
 summary's own averaging window goes through :func:`taichi_sph.diagnostics.shedding` twice: without
-the test that the window's peak stands out in each half of the window, and with it (the current
-detection). Bodies whose lift shows a peak without that test are listed, sorted by the weaker
-half's peak over its noise floor, with what the current detection says. A heaving body's St
+the test that the St's uncertainty be at most half of it (one frequency across the window), and
+with it (the current detection). Bodies whose lift shows a peak without that test are listed,
+sorted by that relative uncertainty, with what the current detection says. A heaving body's St
 comes from its vortex lift, which the history does not hold: those runs are left out.
 
     python scripts/shedding_survey.py assets [--json FILE]
@@ -13,7 +13,6 @@ comes from its vortex lift, which the history does not hold: those runs are left
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
 import sys
 from pathlib import Path
@@ -22,32 +21,28 @@ import numpy as np
 
 from taichi_sph.diagnostics import MAX_ST_RELATIVE_UNCERTAINTY, shedding
 from taichi_sph.scene import scene_from_dict
+from taichi_sph_apps.validation_io import force_columns
 
 
-def _lifts(path: Path) -> dict[str, np.ndarray] | None:
-    """time and each body's C_L column of a force history, or None where it cannot be read."""
-    try:
-        with (open(path) if path.suffix == ".csv" else gzip.open(path, "rt")) as f:
-            header = f.readline().strip().split(",")
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError):
+def _lifts(folder: Path) -> dict[str, np.ndarray] | None:
+    """time and each body's C_L column of a run's force history, or None without one."""
+    columns = force_columns(folder)
+    if columns is None or "time" not in columns:
         return None
-    columns = {name: table[:, i] for i, name in enumerate(header)}
     lifts = {name[: -len("_cl")] if name != "cl" else "body": col for name, col in columns.items()
              if name == "cl" or name.endswith("_cl")}
-    return {"time": columns["time"], **lifts} if "time" in columns else None
+    return {"time": columns["time"], **lifts}
 
 
 def survey_run(folder: Path) -> list[dict]:
-    """One row per body whose lift shows a peak without the halves' test."""
-    history = next((p for p in (folder / "forces.csv", folder / "forces.csv.gz") if p.exists()), None)
+    """One row per body whose lift shows a peak without the relative-uncertainty test."""
     try:
         summary = json.loads((folder / "summary.json").read_text())
         scene = scene_from_dict(summary["scene"])
         start, end = float(summary["average_from_s"]), float(summary["average_to_s"])
     except (OSError, ValueError, KeyError, TypeError):
         return []
-    lifts = _lifts(history) if history is not None else None
+    lifts = _lifts(folder)
     if lifts is None or any(b.heave_amplitude for b in scene.bodies):
         return []
     time = lifts.pop("time")
