@@ -8,8 +8,12 @@ St with its uncertainty, the C_L amplitude in the shedding band) and gives their
 the reference the run was compared with (its summary's ``compared_with``).
 
     python scripts/rewindow.py --from 7 RUN_DIR [RUN_DIR ...] [--json FILE]
+        [--earlier STORED_DIR]
 
 Prints a Markdown table, one row per run: the stored window's values, then the later window's.
+``--earlier`` (one run only) puts the force history of the run that RUN_DIR continues (a run
+continued from its final state by ``scripts/checkpoint_from_final_state.py``, whose own history
+restarts there) before RUN_DIR's first time, so that the later window may span both legs.
 """
 from __future__ import annotations
 
@@ -46,11 +50,31 @@ def errors(values: dict, reference: dict | None) -> dict:
     return range_errors(values, (reference or {}).get("values") or {})
 
 
-def rewindow(folder: Path, start: float) -> dict:
+def joined_forces(earlier: dict, later: dict) -> dict:
+    """The force history of a run (``later``) after that of the run it continues (``earlier``):
+    the earlier rows before the later's first time; a gap of more than two of the earlier's
+    samples between them is refused."""
+    first = later["time"][0]
+    keep = earlier["time"] < first - 1e-9
+    if not keep.any():
+        raise ValueError(f"the earlier history does not begin before t = {first:g} s")
+    step = float(np.median(np.diff(earlier["time"]))) if keep.sum() > 1 else 0.0
+    gap = first - earlier["time"][keep][-1]
+    if gap > 2.0 * step + 1e-9:
+        raise ValueError(f"the earlier history ends {gap:g} s before the continued run's begins")
+    return {k: np.concatenate([earlier[k][keep], later[k]]) for k in ("time", "cd", "cl")}
+
+
+def rewindow(folder: Path, start: float, earlier: Path | None = None) -> dict:
     summary = json.loads((folder / "summary.json").read_text())
     forces = load_forces(folder)
     if forces is None:
         raise ValueError("no forces.csv or forces.csv.gz")
+    if earlier is not None:
+        before = load_forces(earlier)
+        if before is None:
+            raise ValueError(f"--earlier {earlier}: no forces.csv or forces.csv.gz")
+        forces = joined_forces(before, forces)
     scene = summary["scene"]
     l_ref, u_ref = scene["body"]["diameter"], scene["inflow"]["velocity"]
     end = float(forces["time"][-1])
@@ -76,11 +100,16 @@ def main(argv=None) -> int:
     p.add_argument("--from", dest="start", type=float, required=True, metavar="T",
                    help="the later window's start, s (it ends where the record ends)")
     p.add_argument("--json", type=Path, help="also write the rows as JSON")
+    p.add_argument("--earlier", type=Path, metavar="DIR",
+                   help="the stored run that the one run given continues (its forces come first)")
     args = p.parse_args(argv)
+    if args.earlier is not None and len(args.runs) != 1:
+        print("rewindow: error: --earlier takes one run", file=sys.stderr)
+        return 2
     rows = []
     for folder in args.runs:
         try:
-            rows.append(rewindow(folder, args.start))
+            rows.append(rewindow(folder, args.start, args.earlier))
         except (OSError, ValueError, KeyError) as exc:
             print(f"rewindow: error: {folder}: {exc}", file=sys.stderr)
             return 2

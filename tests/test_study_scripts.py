@@ -635,3 +635,59 @@ def test_the_shedding_survey_reads_each_body_s_lift_of_a_run_with_several(tmp_pa
     rows = tool.survey_run(folder)
     assert [r["body"] for r in rows] == ["downstream"]
     assert rows[0]["kept"] and rows[0]["st"] == pytest.approx(0.12, abs=rows[0]["st_uncertainty"])
+
+
+def test_a_checkpoint_from_a_final_state_continues_the_run_as_its_own_checkpoint_does(tmp_path, capsys):
+    """checkpoint_from_final_state: a toy accurate run stopped after 40 steps, its final state and
+    summary written as `run` writes them; the checkpoint rebuilt from them, resumed for 20 steps,
+    gives the particles and forces that the run's own continuation gives (deterministic mode), with
+    a history that restarts at step 40 (the forces of the 41st step); rewindow --earlier joins the
+    two legs' forces. The paper scheme (whose record a final state lacks), a t_end already passed
+    and an occupied folder are refused in one line."""
+    from conftest import small_scene
+    from taichi_sph.simulation import Simulation
+    from taichi_sph_apps.checkpoint import read_checkpoint
+    from taichi_sph_apps.headless import write_outputs
+    module = _script("checkpoint_from_final_state")
+    scene = small_scene(t_end=1.0, scheme="accurate", **{"start.ramp_steps": 800})
+    sim = Simulation(scene, deterministic=True)
+    sim.run_steps(40)
+    src, dst = tmp_path / "src", tmp_path / "dst"
+    src.mkdir()
+    summary = {"scene": scene.to_dict(), "dt_s": sim.dt, "steps": 40, "arch": "x64", "deterministic": True,
+               "wall_time_s": 12.5}
+    write_outputs(src, sim, summary)
+    assert module.main([str(src), str(dst), "--t-end", "2.0", "--average-window", "0.5"]) == 0
+    header, state = read_checkpoint(dst)
+    assert header["step_count"] == 40 and header["wall_time_s"] == 12.5 and header["deterministic"]
+    assert header["scene"]["t_end"] == 2.0 and len(state["history_steps"]) == 0
+    resumed = Simulation(scene, deterministic=True)
+    resumed.load_state_dict(state)
+    sim.run_steps(20)
+    resumed.run_steps(20)
+    assert resumed.time == pytest.approx(sim.time)
+    for name in ("x", "v", "rho", "kind"):
+        np.testing.assert_array_equal(resumed.state.records()[name], sim.state.records()[name])
+    own, rebuilt = sim.force_history(), resumed.force_history()
+    assert rebuilt["step"][0] == 40 and len(rebuilt["step"]) < len(own["step"])
+    later = own["step"] >= 40
+    np.testing.assert_array_equal(rebuilt["step"], own["step"][later])
+    np.testing.assert_array_equal(rebuilt["fx_pressure"], own["fx_pressure"][later])
+    rewindow = _script("rewindow")
+    t = np.arange(0.0, 4.0, 0.01)
+    joined = rewindow.joined_forces({"time": t[t < 2], "cd": 0 * t[t < 2], "cl": 0 * t[t < 2]},
+                                    {"time": t[t >= 2], "cd": 1 + 0 * t[t >= 2], "cl": 0 * t[t >= 2]})
+    np.testing.assert_array_equal(joined["time"], t)
+    assert joined["cd"].sum() == (t >= 2).sum()
+    with pytest.raises(ValueError, match="ends"):
+        rewindow.joined_forces({"time": t[t < 1], "cd": t[t < 1], "cl": t[t < 1]},
+                               {"time": t[t >= 2], "cd": t[t >= 2], "cl": t[t >= 2]})
+    capsys.readouterr()
+    assert module.main([str(src), str(dst), "--t-end", "2.0"]) == 2
+    assert "already holds" in capsys.readouterr().err
+    assert module.main([str(src), str(tmp_path / "y"), "--t-end", "0.01"]) == 2
+    assert "is not after" in capsys.readouterr().err
+    paper = {**summary, "scene": {**scene.to_dict(), "scheme": "paper"}}
+    (src / "summary.json").write_text(json.dumps(paper))
+    assert module.main([str(src), str(tmp_path / "z"), "--t-end", "2.0"]) == 2
+    assert "only the accurate scheme" in capsys.readouterr().err
