@@ -691,3 +691,43 @@ def test_a_checkpoint_from_a_final_state_continues_the_run_as_its_own_checkpoint
     (src / "summary.json").write_text(json.dumps(paper))
     assert module.main([str(src), str(tmp_path / "z"), "--t-end", "2.0"]) == 2
     assert "only the accurate scheme" in capsys.readouterr().err
+
+
+def test_the_wake_length_series_reads_each_snapshot_and_their_scatter(tmp_path, capsys):
+    """wake_length_series: three snapshots of the wide domain's Re 20 scene whose centreline
+    velocity turns positive 0.90, 0.92 and 0.94 D behind the body give those lengths, their mean
+    0.92, the drift +0.04 and the error against the unbounded 0.93; an early --from that leaves
+    fewer than three snapshots, or a run without particles, exits 2 in one line."""
+    from taichi_sph_apps.particle_output import write_particles_vtu, write_pvd
+    module = _script("wake_length_series")
+    scene = load_scene(SCENES / "unbounded_cylinder.toml", {"re": "20", "scheme": "accurate"})
+    b, dp = scene.body, scene.dp
+    rear = b.center_x + 0.5 * b.diameter
+    xs = np.arange(rear + 0.5 * dp, rear + 3 * b.diameter, dp)
+    x = np.concatenate([np.column_stack([xs, np.full_like(xs, b.center_y + s * dp)]) for s in (-0.5, 0.5)])
+    folder = tmp_path / "run"
+    (folder / "particles").mkdir(parents=True)
+    (folder / "summary.json").write_text(json.dumps({"scene": scene.to_dict()}))
+    entries = []
+    for k, length in enumerate((0.90, 0.92, 0.94)):
+        u = x[:, 0] - (rear + length * b.diameter)
+        snap = {"x": x.astype(np.float32), "v": np.column_stack([u, 0 * u]).astype(np.float32),
+                "rho": np.full(len(x), scene.fluid.rho0, np.float32),
+                "kind": np.full(len(x), FLUID, np.int32)}
+        name = f"particles_{k:06d}.vtu"
+        write_particles_vtu(folder / "particles" / name, snap, scene)
+        entries.append((float(k), name))
+    write_pvd(folder / "particles" / "particles.pvd", entries)
+    out = module.measure(folder)
+    lengths = [r["wake_length"] for r in out["snapshots"]]
+    np.testing.assert_allclose(lengths, [0.90, 0.92, 0.94], atol=2e-3)
+    assert out["mean"] == pytest.approx(0.92, abs=2e-3) and out["drift"] == pytest.approx(0.04, abs=3e-3)
+    assert out["reference"]["error"] == pytest.approx(out["mean"] / 0.93 - 1.0)
+    assert module.main([str(folder)]) == 0
+    assert "mean 0.92" in capsys.readouterr().out
+    assert module.main([str(folder), "--from", "1"]) == 2
+    assert "fewer than 3" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / "summary.json").write_text(json.dumps({"scene": scene.to_dict()}))
+    assert module.main([str(tmp_path / "empty")]) == 2
+    assert "--write-particles" in capsys.readouterr().err
