@@ -95,26 +95,67 @@ def spin_up_profile(r: np.ndarray, radius: float, surface_speed: float, nu: floa
     return np.interp(r, grid, v, right=0.0)
 
 
-def wake_length(state: dict, scene) -> float | None:
-    """Recirculation length L/D behind the body, measured from its rear: where the centreline
-    velocity u (mean over fluid particles within dp of y = y_c, binned by dp in x) first turns
-    from negative to positive. 0 when there is no reverse flow."""
+WAKE_SPAN_D = 10.0   # the centreline profile runs this many diameters behind the body's rear
+
+
+def body_rear(scene) -> float:
+    """x of the body's rear on its centreline y = y_c: the furthest point downstream of the
+    centre, along that line, that is inside the shape (the circle's x_c + D/2; any shape's,
+    through its signed distance)."""
     b = scene.body
-    r = 0.5 * b.diameter
+    shape = scene.body_shape
+    if b.shape == "circle" or shape is None:
+        return float(b.center_x + 0.5 * b.diameter)
+
+    def inside(x):
+        x = np.atleast_1d(x)
+        return shape.signed_distance(np.column_stack([x, np.full(len(x), b.center_y)])) <= 0.0
+
+    xs = b.center_x + np.linspace(0.0, shape.circumradius, 401)
+    hits = np.nonzero(inside(xs))[0]
+    if len(hits) == 0:
+        return float(b.center_x)
+    lo, k = float(xs[hits[-1]]), int(hits[-1])
+    if k == len(xs) - 1:
+        return lo
+    hi = float(xs[k + 1])
+    for _ in range(40):   # bisection to the surface, to 1e-12 of the circumradius
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if inside(mid)[0] else (lo, mid)
+    return lo
+
+
+def centreline_profile(state: dict, scene, rear: float | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The centreline velocity behind the body, binned by dp in x: (bin centres, sums of u, counts)
+    over the fluid particles within dp of y = y_c, from the body's rear (:func:`body_rear`) to
+    WAKE_SPAN_D diameters behind it. Sums and counts of several snapshots add up to their time
+    mean (:func:`profile_wake_length`)."""
+    b = scene.body
+    rear = body_rear(scene) if rear is None else rear
+    edges = np.arange(rear, rear + WAKE_SPAN_D * b.diameter + scene.dp, scene.dp)
     fluid = state["kind"] == FLUID
     x = state["x"][fluid].astype(float)
     u = state["v"][fluid, 0].astype(float)
-    rear = b.center_x + r
-    strip = (np.abs(x[:, 1] - b.center_y) < scene.dp) & (x[:, 0] > rear) & (x[:, 0] < rear + 10 * b.diameter)
-    if not strip.any():
-        return None
-    edges = np.arange(rear, rear + 10 * b.diameter + scene.dp, scene.dp)
+    strip = (np.abs(x[:, 1] - b.center_y) < scene.dp) & (x[:, 0] > rear) & (x[:, 0] < edges[-1])
     idx = np.digitize(x[strip, 0], edges) - 1
-    sums = np.bincount(idx, weights=u[strip], minlength=len(edges))
-    counts = np.bincount(idx, minlength=len(edges))
+    sums = np.bincount(idx, weights=u[strip], minlength=len(edges))[:len(edges) - 1]
+    counts = np.bincount(idx, minlength=len(edges))[:len(edges) - 1]
+    return 0.5 * (edges[:-1] + edges[1:]), sums, counts
+
+
+def profile_wake_length(centres: np.ndarray, sums: np.ndarray, counts: np.ndarray, scene,
+                        rear: float | None = None) -> float | None:
+    """Recirculation length L/D of a binned centreline profile (:func:`centreline_profile`),
+    measured from the body's rear: where the mean u first turns from negative to positive
+    (linear between bin centres). 0 when there is no reverse flow; None without particles
+    there or without a reattachment within the profile."""
+    b = scene.body
+    rear = body_rear(scene) if rear is None else rear
     ok = counts > 0
-    xc = (0.5 * (edges[:-1] + edges[1:]))[ok[:-1]]
-    uc = (sums[:-1] / np.maximum(counts[:-1], 1))[ok[:-1]]
+    if not ok.any():
+        return None
+    xc, uc = centres[ok], sums[ok] / counts[ok]
     # reverse flow must start within the first diameter (the first bins hug the body's boundary
     # particles, where the no-slip term holds u near 0 of either sign)
     near = np.nonzero((uc < 0.0) & (xc < rear + b.diameter))[0]
@@ -125,6 +166,15 @@ def wake_length(state: dict, scene) -> float | None:
             xs = xc[k - 1] + (xc[k] - xc[k - 1]) * (-uc[k - 1]) / (uc[k] - uc[k - 1])
             return float((xs - rear) / b.diameter)
     return None
+
+
+def wake_length(state: dict, scene) -> float | None:
+    """Recirculation length L/D behind the body of one snapshot, measured from its rear: where
+    the centreline velocity u (mean over fluid particles within dp of y = y_c, binned by dp in x)
+    first turns from negative to positive (:func:`profile_wake_length`). 0 when there is no
+    reverse flow."""
+    rear = body_rear(scene)
+    return profile_wake_length(*centreline_profile(state, scene, rear), scene, rear)
 
 
 def _order_from_ratio(q: float, r12: float, r23: float) -> float:

@@ -21,6 +21,7 @@ from taichi_sph.state import FLUID
 
 from .outputs import write_forces_csv, write_json, write_npz
 from .run_loop import CHECK_EVERY_STEPS, QUICK_CHECK_STEPS, IgnoreTermination, RunLoop
+from .wake_sampler import WAKE_KEYS, wake_sampler
 
 
 DENSITY_DIVERGED = 0.30   # |rho/rho0 - 1| that stops a run
@@ -247,19 +248,21 @@ def run_headless(scene: Scene, out: Path | None, arch: str, stream=sys.stderr, *
     if stop_after_steps is not None:
         total_steps = min(total_steps, int(stop_after_steps))
     particles = particle_output(sim, out, write_particles, total_steps, resumed=resume_state is not None)
+    wake = wake_sampler(sim, total_steps)
     loop = RunLoop(sim, total_steps, out=out, checkpoint_every=checkpoint_every, stream=stream)
     if resume_state is not None:
         loop.earlier_wall_s = resume_state.get("wall_time_s")
     if write_particles is not None:   # a resume without --write-particles goes on writing them
         loop.checkpoint_extra = {"write_particles": format_write_every(write_particles)}
-    status, reason = loop.run(list(hooks) + ([particles] if particles is not None else []))
+    status, reason = loop.run(list(hooks) + [h for h in (particles, wake) if h is not None])
     with IgnoreTermination():   # the results below are written even if a second signal comes
         wall_s = loop.wall_s
         note = loop.final_checkpoint(status, "--resume")
         if note:
             reason += f"; {note}"
         summary = build_summary(sim, scene, wall_s, setup_s, arch, status, reason, loop.monitor,
-                                sim.particle_steps - loop.particle_steps_at_start)
+                                sim.particle_steps - loop.particle_steps_at_start,
+                                wake=wake.report() if wake is not None else dict.fromkeys(WAKE_KEYS))
         summary["resumed_from_step"] = loop.steps_at_start if resume_state is not None else None
         if resume_state is not None:   # wall_time_s is this leg's; the whole run's where known
             summary["wall_time_all_legs_s"] = loop.total_wall_s
@@ -328,7 +331,10 @@ def write_outputs(out: Path, sim, summary: dict) -> None:
 
 
 def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, status: str, reason,
-                  monitor: StabilityMonitor | None = None, particle_steps: int | None = None) -> dict:
+                  monitor: StabilityMonitor | None = None, particle_steps: int | None = None,
+                  wake: dict | None = None) -> dict:
+    """``wake``: the window's recirculation length (:class:`taichi_sph_apps.wake_sampler.WakeSampler`),
+    compared with the reference where it has one; ``run`` gives it, ``render`` and ``view`` do not."""
     window = scene.output.average_window
     bodies = [{"name": name, "diameter_m": body.diameter,
                **summarise_forces(coeffs, window, body.diameter, scene.u_ref,
@@ -341,6 +347,8 @@ def build_summary(sim, scene: Scene, wall_s: float, setup_s: float, arch: str, s
     else:        # no body: an empty history, every coefficient None
         empty = coefficients(sim.force_history(), scene.fluid.rho0, scene.u_ref, scene.l_ref)
         forces = summarise_forces(empty, window, scene.l_ref, scene.u_ref)
+    if wake is not None:
+        forces.update(wake)
     counts = sim.counts()
     done = sim.particle_steps if particle_steps is None else particle_steps
     from .references import compare_with_reference
@@ -468,6 +476,17 @@ def _fluid_volume_text(stab: dict) -> str:
             f"(max {100 * stab['max_fluid_volume_error']:.2f} %{when})")
 
 
+def _wake_line(summary: dict, num) -> list[str]:
+    """The window's mean recirculation length, where the run sampled it."""
+    if summary.get("wake_length_samples") is None:
+        return []
+    scatter = summary.get("wake_length_scatter")
+    return [f"wake L/D    {num(summary.get('wake_length'))} behind the body's rear (centreline of the mean "
+            f"flow over {summary['wake_length_samples']} snapshots, t = "
+            f"{summary['wake_length_from_s']:.2f}..{summary['wake_length_to_s']:.2f} s"
+            + (f"; one snapshot's scatter ± {scatter:.3f}" if scatter is not None else "") + ")"]
+
+
 def format_report(summary: dict) -> str:
     def num(value, fmt="{:.4f}"):
         return "n/a" if value is None else fmt.format(value)
@@ -494,6 +513,7 @@ def format_report(summary: dict) -> str:
                                      else "") + ")") + (
             f"; forcing f D / U = {summary['heave_st']:.4f}" if summary.get("heave_st") else ""),
         *_body_lines(summary, num),
+        *_wake_line(summary, num),
         f"particles   {summary['particles']} (fluid {counts['fluid']}, wall {counts['wall']}, "
         f"body {counts['body']}, "
         f"inflow {counts['inflow']}, outflow {counts['outflow']})",
@@ -504,7 +524,8 @@ def format_report(summary: dict) -> str:
     ]
     ref = summary.get("compared_with")
     if ref:
-        names = {"cd": "C_D", "st": "St", "cl_amplitude": "C_L amplitude", "cl_mean": "mean C_L"}
+        names = {"cd": "C_D", "st": "St", "cl_amplitude": "C_L amplitude", "cl_mean": "mean C_L",
+                 "wake_length": "wake L/D"}
         parts = []
         for key, (low, high) in ref["values"].items():
             shown = f"{low:.4g}" if low == high else f"{low:.4g}-{high:.4g}"

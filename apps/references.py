@@ -138,7 +138,7 @@ def reference_for(scene) -> dict | None:
             and _close(d.width, 2.5) and _close(b.diameter, 0.25) and _close(b.center_x, 2.2)
             and _close(b.center_y, 1.25) and any(_close(re, k) for k in CHANNEL_FREESLIP)):
         ref = CHANNEL_FREESLIP[int(round(re))]
-        values = {k: (ref[k], ref[k]) for k in ("cd", "st", "cl_amplitude") if k in ref}
+        values = {k: (ref[k], ref[k]) for k in ("cd", "st", "cl_amplitude", "wake_length") if k in ref}
         return {"name": f"paper's channel with free-slip walls (10 D apart), Re {re:g}",
                 "source": CHANNEL_FREESLIP_SOURCE, "values": values}
     if (d.side_walls == "no_slip" and scene.inflow.profile == "parabolic" and _close(d.length, 2.2)
@@ -160,6 +160,9 @@ def reference_for(scene) -> dict | None:
             values["st"] = (williamson_st(re), williamson_st(re))
         if _close(re, 100.0):
             values["cl_amplitude"] = UNBOUNDED_CL_AMPLITUDE_RE100
+        wake = next((k for k in UNBOUNDED_WAKE_LENGTH if _close(re, k)), None)
+        if wake is not None:
+            values["wake_length"] = UNBOUNDED_WAKE_LENGTH[wake]
         if values:
             return {"name": f"unbounded cylinder, Re {re:g} "
                             f"(side walls {d.width / b.diameter:g} D apart, free-slip)",

@@ -182,13 +182,22 @@ class CaseOutputs:
         return row
 
     def add_steady_wake_length(self, row, case) -> None:
-        """row["wake_length"]: L/D from the final state, for a finished case below the shedding Re
-        whose wake stayed steady (a snapshot says nothing of a shedding wake); other rows get no key."""
+        """row["wake_length"]: L/D for a finished case below the shedding Re whose wake stayed
+        steady; other rows get no key. The run's own mean over its averaging window where its
+        summary has one (``wake_length_samples``: taichi_sph_apps.wake_sampler), else one
+        snapshot's, the final state's (runs from before 2026-12-24; such a value scatters by a few
+        per cent between snapshots); ``row["wake_length_from"]`` says which."""
         from .validation_cases import SHEDDING_RE
         if not self.ok(case):
             return
+        summary = self.summary(case)
         re_ = case.meta["re"] if "re" in case.meta else case.resolved().reynolds
-        if re_ >= SHEDDING_RE or self.summary(case).get("st") is not None:
+        if re_ >= SHEDDING_RE or summary.get("st") is not None:
+            return
+        if summary.get("wake_length_samples"):
+            row["wake_length"] = summary.get("wake_length")
+            row["wake_length_from"] = f"window mean of {summary['wake_length_samples']} snapshots"
             return
         state = self.state(case)
         row["wake_length"] = wake_length(state, case.resolved()) if state else None
+        row["wake_length_from"] = "final state"

@@ -1,14 +1,16 @@
 """The steady wake's recirculation length over a run's particle series, not from one snapshot.
 
-The validation reads L/D from the final state alone (``taichi_sph_apps.analytic.wake_length``:
-where the centreline velocity, binned by dp, turns positive). One snapshot of a particle field
-carries its disorder, and the crossing falls between bins a dp (0.08 D at D/dp 12.5) apart, so a
-single value has a scatter that this script measures: it applies the same function to every
-``particles_NNNNNN.vtu`` of ``RUN_DIR/particles`` (``taichi-sph run --write-particles 1s``) from
-``--from`` on, and prints each snapshot's L/D, their mean, standard deviation and drift (the
-last third's mean minus the first third's), against the scene's reference where it has one
-(``taichi_sph_apps.references``: the unbounded range for the wide domain, OpenFOAM's for the
-free-slip channel).
+A run from before 2026-12-24 has its L/D only from the final state
+(``taichi_sph_apps.analytic.wake_length``: where the centreline velocity, binned by dp, turns
+positive). One snapshot of a particle field carries its disorder, and the crossing falls between
+bins a dp (0.08 D at D/dp 12.5) apart, so a single value has a scatter that this script
+measures: it applies the same function to every ``particles_NNNNNN.vtu`` of
+``RUN_DIR/particles`` (``taichi-sph run --write-particles 1s``) from ``--from`` on, and prints
+each snapshot's L/D, their mean, standard deviation and drift (the last third's mean minus the
+first third's) and the L/D of their summed profile (the mean flow's, as ``run`` samples its
+averaging window: taichi_sph_apps.wake_sampler), against the scene's reference where it has one
+(``taichi_sph_apps.references.reference_for``: the unbounded range for the wide domain,
+OpenFOAM's for the free-slip channel).
 
     python scripts/wake_length_series.py RUN_DIR [--from T] [--json FILE]
 
@@ -25,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from taichi_sph.scene import SceneError, scene_from_dict
-from taichi_sph_apps.analytic import wake_length
+from taichi_sph_apps.analytic import centreline_profile, profile_wake_length
 from taichi_sph_apps.particle_output import read_pvd
-from taichi_sph_apps.references import CHANNEL_FREESLIP, UNBOUNDED_WAKE_LENGTH
+from taichi_sph_apps.references import reference_for
 
 
 def run_scene(folder: Path):
@@ -48,37 +50,40 @@ def series(folder: Path) -> list[tuple[float, Path]]:
     return sorted((t, pvd.parent / name) for t, name in read_pvd(pvd))
 
 
-def snapshot_wake_length(path: Path, scene) -> float | None:
+def snapshot_profile(path: Path, scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The centreline profile (bin centres, sums of u, counts) of one particle file."""
     import meshio
     mesh = meshio.read(path)
     state = {"x": mesh.points[:, :2], "v": mesh.point_data["velocity"][:, :2],
              "kind": np.asarray(mesh.point_data["kind"]).astype(np.int32)}
-    return wake_length(state, scene)
+    return centreline_profile(state, scene)
 
 
 def reference_range(scene) -> tuple[tuple[float, float], str] | None:
-    """The wake-length reference of the scene's case: the unbounded range for a channel 40 D
-    wide or more, OpenFOAM's free-slip channel for the paper's channel, else None."""
-    re_ = int(round(scene.reynolds))
-    width = scene.domain.width / scene.body.diameter
-    if width >= 40 and re_ in UNBOUNDED_WAKE_LENGTH:
-        return UNBOUNDED_WAKE_LENGTH[re_], "unbounded (PAPER.md)"
-    if scene.domain.side_walls == "free_slip" and abs(width - 10) < 1e-6 and re_ in CHANNEL_FREESLIP:
-        value = CHANNEL_FREESLIP[re_].get("wake_length")
-        return ((value, value), "OpenFOAM, free-slip channel") if value else None
-    return None
+    """The wake-length range of the reference that matches the scene, and its name, or None."""
+    ref = reference_for(scene)
+    if ref is None or "wake_length" not in ref["values"]:
+        return None
+    return tuple(ref["values"]["wake_length"]), ref["name"]
 
 
 def measure(folder: Path, start: float = 0.0) -> dict:
     scene = run_scene(folder)
-    rows = [(t, snapshot_wake_length(p, scene)) for t, p in series(folder) if t >= start - 1e-9]
+    rows, total = [], None
+    for t, path in series(folder):
+        if t < start - 1e-9:
+            continue
+        centres, sums, counts = snapshot_profile(path, scene)
+        rows.append((t, profile_wake_length(centres, sums, counts, scene)))
+        total = (centres, sums, counts) if total is None else (centres, total[1] + sums, total[2] + counts)
     values = np.array([v for _, v in rows if v is not None])
     if len(values) < 3:
         raise ValueError(f"fewer than 3 snapshots with a wake from t = {start:g} s")
     third = max(1, len(values) // 3)
     out = {"run": str(folder), "snapshots": [{"time_s": t, "wake_length": v} for t, v in rows],
            "mean": float(values.mean()), "std": float(values.std(ddof=1)),
-           "drift": float(values[-third:].mean() - values[:third].mean())}
+           "drift": float(values[-third:].mean() - values[:third].mean()),
+           "mean_flow": profile_wake_length(*total, scene)}
     ref = reference_range(scene)
     if ref is not None:
         (lo, hi), name = ref
@@ -105,8 +110,10 @@ def main(argv=None) -> int:
         print(f"| {row['time_s']:.3f} | {'–' if v is None else format(v, '.4f')} |")
     ref = out.get("reference")
     err = f", {100 * ref['error']:+.1f} % against {ref['name']} {ref['range']}" if ref else ""
+    mean_flow = out["mean_flow"]
     print(f"\nmean {out['mean']:.4f} ± {out['std']:.4f} (std of {len(out['snapshots'])} snapshots), "
-          f"drift {out['drift']:+.4f}{err}")
+          f"drift {out['drift']:+.4f}{err}; the mean flow's (the profiles summed, as `run` samples "
+          f"its window): {'–' if mean_flow is None else format(mean_flow, '.4f')}")
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0

@@ -112,3 +112,46 @@ def test_window_statistics_of_a_noisy_shedding_signal():
     assert stats["window_for_1pct_cd_s"] == rows[0]["window_s"]
     st_rows = [r for r in rows if "st_rel_error" in r]
     assert st_rows and st_rows[-1]["st_rel_error"] < 0.02
+
+
+def test_the_wake_sampler_gives_the_mean_flow_s_length_and_one_snapshot_s_scatter():
+    """WakeSampler on a stand-in simulation whose centreline velocity turns positive 0.8 and 1.0 D
+    behind the rear on alternate snapshots (u = x - x_r, linear): 40 samples spread over the last
+    average_window seconds; the mean profile's crossing is 0.9 D, the single snapshots' standard
+    deviation about 0.1; a scene whose body spins gets no sampler; the square's rear is its face."""
+    from taichi_sph_apps.analytic import body_rear
+    from taichi_sph_apps.wake_sampler import WakeSampler, wake_sampler
+    scene = load_scene(None, {"dp": "0.02", "t_end": "10.0", "output.average_window": "4.0"})
+    b = scene.body
+    rear = b.center_x + 0.5 * b.diameter
+    xs = np.arange(rear + 0.01, rear + 2.0, 0.02)
+    x = np.stack([xs, np.full_like(xs, b.center_y)], axis=1)
+
+    class StandIn:
+        def __init__(self):
+            self.scene, self.dt, self.step_count = scene, 0.01, 0
+
+        @property
+        def time(self):
+            return self.step_count * self.dt
+
+        def snapshot(self):
+            length = 0.8 if len(sampler.times) % 2 == 0 else 1.0
+            u = xs - (rear + length * b.diameter)
+            return {"x": x, "v": np.stack([u, 0 * u], axis=1), "kind": np.full(len(xs), FLUID)}
+
+    sim = StandIn()
+    sampler = WakeSampler(sim, total_steps=1000)
+    assert sampler.next_step == 600
+    while sampler.next_step is not None:
+        sim.step_count = sampler.next_step
+        sampler.at_step(sim)
+    out = sampler.report()
+    assert out["wake_length_samples"] == 40 and out["wake_length_from_s"] == pytest.approx(6.0)
+    assert out["wake_length_to_s"] == pytest.approx(10.0)
+    assert out["wake_length"] == pytest.approx(0.9, abs=0.01)
+    assert out["wake_length_scatter"] == pytest.approx(0.1, abs=0.01)
+    spinning = load_scene(None, {"dp": "0.02", "body.spin": "1.0", "scheme": "accurate"})
+    assert wake_sampler(type("S", (), {"scene": spinning})(), 100) is None
+    square = load_scene(None, {"dp": "0.02", "body.shape": "square"})
+    assert body_rear(square) == pytest.approx(square.body.center_x + 0.5 * square.body.diameter, abs=1e-9)

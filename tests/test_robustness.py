@@ -53,6 +53,12 @@ def test_stable_run_reports_its_warnings(tmp_path):
         assert 0 < seen["step"] <= summary["steps"] and 0.0 < seen["t"] <= summary["sim_time_s"] + 1e-9
         assert 0.0 <= seen["y"] <= scene.domain.width and -0.1 <= seen["x"] <= scene.domain.length + 0.1
     assert "max |rho/rho0 - 1|" in format_report(summary) and " s, (" in format_report(summary)
+    # one fixed body: the window's recirculation length is sampled (40 snapshots, the window being
+    # longer than the run: from its first step to its last) and reported
+    assert summary["wake_length_samples"] == 40
+    assert summary["wake_length_from_s"] == 0.0
+    assert summary["wake_length_to_s"] == pytest.approx(summary["sim_time_s"])
+    assert "wake L/D" in format_report(summary)
 
 
 def test_the_monitor_counts_a_fluid_volume_that_is_off():

@@ -1,0 +1,80 @@
+"""The recirculation length of the averaging window's mean flow, sampled while a run goes.
+
+One snapshot's L/D (:func:`taichi_sph_apps.analytic.wake_length`, the centreline velocity binned
+by dp) carries the particle field's disorder: in the wide domain's steady Re 20 wake at D/dp 12.5
+snapshots 1 s apart scatter by 3-4 % (0.88-0.95 D), more than a validation target's tolerance
+allows one of them to decide. :class:`WakeSampler`, a :class:`taichi_sph_apps.run_loop.RunLoop`
+hook, adds the centreline profiles of ``WAKE_SAMPLES`` snapshots spread evenly over the force
+averaging window (the last ``output.average_window`` seconds) and gives the L/D of their mean,
+the time-averaged flow's recirculation length, with the standard deviation of the single
+snapshots' lengths beside it. A resumed run samples from where it resumes (the profiles are not
+checkpointed); the summary says over which times.
+
+Only a scene with one body that does not move has it: a spinning, heaving or second body has no
+single recirculation bubble on the centreline behind it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .analytic import body_rear, centreline_profile, profile_wake_length
+
+WAKE_SAMPLES = 40   # snapshots over the averaging window (every 0.25 s of a 10 s window)
+WAKE_KEYS = ("wake_length", "wake_length_scatter", "wake_length_samples", "wake_length_from_s",
+             "wake_length_to_s")
+
+
+class WakeSampler:
+    """RunLoop hook: the centreline profile at ``samples`` steps evenly spread from the averaging
+    window's first step (or the run's first, if later) to the last."""
+
+    def __init__(self, sim, total_steps: int, samples: int = WAKE_SAMPLES):
+        scene = sim.scene
+        self.scene, self.total_steps = scene, int(total_steps)
+        self.rear = body_rear(scene)
+        window_start = int(math.ceil((scene.t_end - scene.output.average_window) / sim.dt - 1e-9))
+        first = max(sim.step_count, window_start, 0)
+        self.steps = sorted({int(round(k)) for k in np.linspace(first, self.total_steps, max(1, samples))}
+                            if first <= self.total_steps else set())
+        self.next_step = self.steps[0] if self.steps else None
+        self.sums = self.counts = self.centres = None
+        self.lengths: list[float | None] = []
+        self.times: list[float] = []
+
+    def at_step(self, sim) -> None:
+        centres, sums, counts = centreline_profile(sim.snapshot(), self.scene, self.rear)
+        if self.sums is None:
+            self.centres, self.sums, self.counts = centres, sums.astype(float), counts.astype(np.int64)
+        else:
+            self.sums += sums
+            self.counts += counts
+        self.lengths.append(profile_wake_length(centres, sums, counts, self.scene, self.rear))
+        self.times.append(float(sim.time))
+        later = [k for k in self.steps if k > sim.step_count]
+        self.next_step = later[0] if later else None
+
+    def report(self) -> dict:
+        """wake_length (L/D of the mean profile; None without samples or without a reattachment
+        in the profile), wake_length_scatter (standard deviation of the single snapshots' L/D),
+        the number of samples and the times they span."""
+        if not self.times:
+            return {k: None for k in WAKE_KEYS}
+        single = [v for v in self.lengths if v is not None]
+        mean_flow = profile_wake_length(self.centres, self.sums, self.counts, self.scene, self.rear)
+        return {"wake_length": mean_flow,
+                "wake_length_scatter": float(np.std(single, ddof=1)) if len(single) >= 2 else None,
+                "wake_length_samples": len(self.times),
+                "wake_length_from_s": self.times[0], "wake_length_to_s": self.times[-1]}
+
+
+def wake_sampler(sim, total_steps: int) -> WakeSampler | None:
+    """A sampler for a scene with one body that neither spins nor heaves, else None."""
+    scene = sim.scene
+    if len(scene.bodies) != 1:
+        return None
+    body = scene.bodies[0]
+    if body.spin != 0.0 or body.heave_amplitude != 0.0:
+        return None
+    return WakeSampler(sim, total_steps)
