@@ -323,6 +323,8 @@ def write_outputs(out: Path, sim, summary: dict) -> None:
     snap = sim.snapshot()
     final = {"x": snap["x"], "v": snap["v"], "rho": snap["rho"], "kind": snap["kind"],
              "time": np.float64(sim.time)}
+    if "body_id" in snap:   # several bodies: whose each body particle is (a continuation needs it)
+        final["body_id"] = snap["body_id"]
     if sim.motion is not None:   # where the moving bodies are: to draw them (render --from-run)
         final["body_center"] = np.asarray(sim.motion.center, dtype=np.float64)
         final["body_angle_deg"] = np.asarray(sim.motion.angles_degrees(), dtype=np.float64)
@@ -528,6 +530,8 @@ def format_report(summary: dict) -> str:
                  "wake_length": "wake L/D"}
         parts = []
         for key, (low, high) in ref["values"].items():
+            if key not in summary:   # a quantity this command does not measure (render: no wake)
+                continue
             shown = f"{low:.4g}" if low == high else f"{low:.4g}-{high:.4g}"
             err = ref["errors"].get(key)
             band = ref.get("compared_as", {}).get(key) == "cl_amplitude_band"

@@ -29,6 +29,17 @@ def git_revision() -> str:
         return "unknown"
 
 
+def run_wake_length(summary: dict, final_state, scene) -> tuple[float | None, str | None]:
+    """(L/D, where it came from) of a finished run's steady wake: the mean flow's over its averaging
+    window where the run sampled it (``wake_length_samples``: taichi_sph_apps.wake_sampler), else
+    one snapshot's, the final state's (``final_state``: a callable giving it, or None where there is
+    none; runs from before 2026-12-24)."""
+    if summary.get("wake_length_samples"):
+        return summary.get("wake_length"), f"window mean of {summary['wake_length_samples']} snapshots"
+    state = final_state()
+    return (wake_length(state, scene), "final state") if state else (None, None)
+
+
 def run_wall_time(summary: dict) -> tuple[float | None, bool]:
     """(wall seconds of the whole run, partial): a resumed run's ``wall_time_s`` is its last leg;
     its ``wall_time_all_legs_s`` adds the earlier ones where the checkpoint recorded them, else
@@ -194,10 +205,5 @@ class CaseOutputs:
         re_ = case.meta["re"] if "re" in case.meta else case.resolved().reynolds
         if re_ >= SHEDDING_RE or summary.get("st") is not None:
             return
-        if summary.get("wake_length_samples"):
-            row["wake_length"] = summary.get("wake_length")
-            row["wake_length_from"] = f"window mean of {summary['wake_length_samples']} snapshots"
-            return
-        state = self.state(case)
-        row["wake_length"] = wake_length(state, case.resolved()) if state else None
-        row["wake_length_from"] = "final state"
+        row["wake_length"], row["wake_length_from"] = run_wake_length(summary, lambda: self.state(case),
+                                                                      case.resolved())

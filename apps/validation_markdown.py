@@ -75,8 +75,8 @@ def _header(data: dict, machine: str, revision: str, quick: bool) -> list[str]:
                  "`python -m taichi_sph_apps.validation_report DIR --add-run RUN_DIR`, each of exactly its "
                  "case's scene: " + ", ".join(f"{a['case']} (`{a['folder']}`)" for a in added) + ".")
     c = data["cost"]
-    since = (f"; the {len(added)} runs added on their own (above) filled or replaced their cases' rows "
-             "afterwards and are not in this count or sum" if added else "")
+    since = (f"; the {len(added)} run{'s' if len(added) != 1 else ''} added on their own (above) filled or "
+             "replaced their cases' rows afterwards and are not in this count or sum" if added else "")
     L += [f"Cases: {c['finished']} of the {c['cases']} that the `validate` run writing this report held "
           f"finished there; their wall-clock times add up to {c['sum_wall_time_s'] / 60:.1f} min (the "
           f"runner runs cases side by side, so each case's wall time is measured while sharing the "

@@ -5,13 +5,15 @@ by dp) carries the particle field's disorder: in the wide domain's steady Re 20 
 snapshots 1 s apart scatter by 3-4 % (0.88-0.95 D), more than a validation target's tolerance
 allows one of them to decide. :class:`WakeSampler`, a :class:`taichi_sph_apps.run_loop.RunLoop`
 hook, adds the centreline profiles of ``WAKE_SAMPLES`` snapshots spread evenly over the force
-averaging window (the last ``output.average_window`` seconds) and gives the L/D of their mean,
+averaging window (the last ``output.average_window`` seconds before the run's last step; the
+whole run when it is shorter) and gives the L/D of their mean,
 the time-averaged flow's recirculation length, with the standard deviation of the single
 snapshots' lengths beside it. A resumed run samples from where it resumes (the profiles are not
 checkpointed); the summary says over which times.
 
-Only a scene with one body that does not move has it: a spinning, heaving or second body has no
-single recirculation bubble on the centreline behind it.
+Only a scene with one body that does not move and is symmetric about its centreline has it: a
+spinning, heaving, second or asymmetric body (an airfoil, a polygon, a rectangle at an angle)
+has no single recirculation bubble on the centreline behind it.
 """
 from __future__ import annotations
 
@@ -34,7 +36,8 @@ class WakeSampler:
         scene = sim.scene
         self.scene, self.total_steps = scene, int(total_steps)
         self.rear = body_rear(scene)
-        window_start = int(math.ceil((scene.t_end - scene.output.average_window) / sim.dt - 1e-9))
+        # the force window's: the last average_window seconds before the run's last step
+        window_start = self.total_steps - int(math.floor(scene.output.average_window / sim.dt + 1e-9))
         first = max(sim.step_count, window_start, 0)
         self.steps = sorted({int(round(k)) for k in np.linspace(first, self.total_steps, max(1, samples))}
                             if first <= self.total_steps else set())
@@ -69,12 +72,26 @@ class WakeSampler:
                 "wake_length_from_s": self.times[0], "wake_length_to_s": self.times[-1]}
 
 
+def symmetric_about_centreline(body) -> bool:
+    """Whether the body's centreline y = y_c is its wake's axis: a circle; a square, rectangle
+    or ellipse at 0 or 90 degrees; a square at 45 (a diamond). An airfoil, a polygon or a body at
+    another angle has no single recirculation bubble on that line."""
+    if body.shape == "circle":
+        return True
+    angle = body.angle % 180.0
+    aligned = min(angle, abs(angle - 90.0), 180.0 - angle) < 1e-9
+    if body.shape in ("square", "rectangle", "ellipse") and aligned:
+        return True
+    return body.shape == "square" and abs(angle % 90.0 - 45.0) < 1e-9
+
+
 def wake_sampler(sim, total_steps: int) -> WakeSampler | None:
-    """A sampler for a scene with one body that neither spins nor heaves, else None."""
+    """A sampler for a scene with one body, symmetric about its centreline, that neither spins
+    nor heaves; else None."""
     scene = sim.scene
     if len(scene.bodies) != 1:
         return None
     body = scene.bodies[0]
-    if body.spin != 0.0 or body.heave_amplitude != 0.0:
+    if body.spin != 0.0 or body.heave_amplitude != 0.0 or not symmetric_about_centreline(body):
         return None
     return WakeSampler(sim, total_steps)

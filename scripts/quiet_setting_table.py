@@ -14,13 +14,11 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from taichi_sph.scene import scene_from_dict
-from taichi_sph_apps.analytic import wake_length
 from taichi_sph_apps.references import CHANNEL_FREESLIP
 from taichi_sph_apps.validation_cases import SHEDDING_RE
-from taichi_sph_apps.validation_io import run_wall_time
+from taichi_sph_apps.validation_io import load_state, run_wake_length, run_wall_time
 
 KEYS = ("cd", "cd_pressure", "cd_viscous", "st", "cl_amplitude", "cl_amplitude_band", "wake_length")
 
@@ -44,8 +42,8 @@ def quiet_row(folder: Path) -> dict:
            "cd_pressure": s["cd_pressure"], "cd_viscous": s["cd_viscous"], "st": s.get("st"),
            "cl_amplitude": s["cl_amplitude"], "cl_amplitude_band": s.get("cl_amplitude_band"),
            "wake_length": None, "wall_time_s": run_wall_time(s)[0], "device": s.get("device")}
-    if re_ < SHEDDING_RE and not shedding and (folder / "final_state.npz").exists():
-        row["wake_length"] = wake_length(dict(np.load(folder / "final_state.npz")), scene)
+    if re_ < SHEDDING_RE and not shedding:
+        row["wake_length"], _ = run_wake_length(s, lambda: load_state(folder), scene)
     return row
 
 

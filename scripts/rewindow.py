@@ -54,11 +54,14 @@ def joined_forces(earlier: dict, later: dict) -> dict:
     """The force history of a run (``later``) after that of the run it continues (``earlier``):
     the earlier rows before the later's first time; a gap of more than two of the earlier's
     samples between them is refused."""
+    if not len(later["time"]):
+        raise ValueError("the continued run has no force history")
     first = later["time"][0]
     keep = earlier["time"] < first - 1e-9
     if not keep.any():
         raise ValueError(f"the earlier history does not begin before t = {first:g} s")
-    step = float(np.median(np.diff(earlier["time"]))) if keep.sum() > 1 else 0.0
+    spacing = earlier["time"] if len(earlier["time"]) > 1 else later["time"]
+    step = float(np.median(np.diff(spacing))) if len(spacing) > 1 else np.inf
     gap = first - earlier["time"][keep][-1]
     if gap > 2.0 * step + 1e-9:
         raise ValueError(f"the earlier history ends {gap:g} s before the continued run's begins")

@@ -29,7 +29,7 @@ import numpy as np
 from taichi_sph.scene import SceneError, scene_from_dict
 from taichi_sph_apps.analytic import centreline_profile, profile_wake_length
 from taichi_sph_apps.particle_output import read_pvd
-from taichi_sph_apps.references import reference_for
+from taichi_sph_apps.references import range_error, reference_for
 
 
 def run_scene(folder: Path):
@@ -87,8 +87,8 @@ def measure(folder: Path, start: float = 0.0) -> dict:
     ref = reference_range(scene)
     if ref is not None:
         (lo, hi), name = ref
-        nearer = lo if out["mean"] < lo else hi if out["mean"] > hi else out["mean"]
-        out["reference"] = {"name": name, "range": [lo, hi], "error": out["mean"] / nearer - 1.0}
+        out["reference"] = {"name": name, "range": [lo, hi], "error": range_error(out["mean"], lo, hi),
+                            "error_mean_flow": range_error(out["mean_flow"], lo, hi)}
     return out
 
 
@@ -110,10 +110,12 @@ def main(argv=None) -> int:
         print(f"| {row['time_s']:.3f} | {'–' if v is None else format(v, '.4f')} |")
     ref = out.get("reference")
     err = f", {100 * ref['error']:+.1f} % against {ref['name']} {ref['range']}" if ref else ""
+    err_flow = ref.get("error_mean_flow") if ref else None
+    err_flow = f" ({100 * err_flow:+.1f} %)" if err_flow is not None else ""
     mean_flow = out["mean_flow"]
     print(f"\nmean {out['mean']:.4f} ± {out['std']:.4f} (std of {len(out['snapshots'])} snapshots), "
           f"drift {out['drift']:+.4f}{err}; the mean flow's (the profiles summed, as `run` samples "
-          f"its window): {'–' if mean_flow is None else format(mean_flow, '.4f')}")
+          f"its window): {'–' if mean_flow is None else format(mean_flow, '.4f')}{err_flow}")
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     return 0

@@ -153,5 +153,10 @@ def test_the_wake_sampler_gives_the_mean_flow_s_length_and_one_snapshot_s_scatte
     assert out["wake_length_scatter"] == pytest.approx(0.1, abs=0.01)
     spinning = load_scene(None, {"dp": "0.02", "body.spin": "1.0", "scheme": "accurate"})
     assert wake_sampler(type("S", (), {"scene": spinning})(), 100) is None
+    from taichi_sph_apps.wake_sampler import symmetric_about_centreline
+    for shape, angle, symmetric in (("square", 0, True), ("square", 45, True), ("square", 30, False),
+                                    ("ellipse", 90, True), ("rectangle", 45, False), ("naca", 0, False)):
+        body = type("B", (), {"shape": shape, "angle": float(angle)})()
+        assert symmetric_about_centreline(body) is symmetric, (shape, angle)
     square = load_scene(None, {"dp": "0.02", "body.shape": "square"})
     assert body_rear(square) == pytest.approx(square.body.center_x + 0.5 * square.body.diameter, abs=1e-9)

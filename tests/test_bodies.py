@@ -57,6 +57,8 @@ def test_summary_csv_and_report_list_every_body(tmp_path):
     assert summary["status"] == "ok"
     assert [b["name"] for b in summary["bodies"]] == ["front", "rear"]
     assert summary["wake_length"] is None and summary["wake_length_samples"] is None   # two bodies: none
+    with np.load(tmp_path / "final_state.npz") as final:   # whose each body particle is, for a restart
+        assert set(final["body_id"][final["kind"] == BODY]) == {0, 1}
     assert summary["bodies"][0]["cd"] == pytest.approx(summary["cd"])
     header = (tmp_path / "forces.csv").read_text().splitlines()[0].split(",")
     assert header == ["time", "front_fx", "front_fy", "front_cd", "front_cl", "rear_fx", "rear_fy", "rear_cd",

@@ -642,8 +642,8 @@ def test_a_checkpoint_from_a_final_state_continues_the_run_as_its_own_checkpoint
     summary written as `run` writes them; the checkpoint rebuilt from them, resumed for 20 steps,
     gives the particles and forces that the run's own continuation gives (deterministic mode), with
     a history that restarts at step 40 (the forces of the 41st step); rewindow --earlier joins the
-    two legs' forces. The paper scheme (whose record a final state lacks), a t_end already passed
-    and an occupied folder are refused in one line."""
+    two legs' forces. The paper scheme (whose record a final state lacks), a run that did not
+    finish, a t_end already passed and an occupied folder are refused in one line."""
     from conftest import small_scene
     from taichi_sph.simulation import Simulation
     from taichi_sph_apps.checkpoint import read_checkpoint
@@ -654,8 +654,8 @@ def test_a_checkpoint_from_a_final_state_continues_the_run_as_its_own_checkpoint
     sim.run_steps(40)
     src, dst = tmp_path / "src", tmp_path / "dst"
     src.mkdir()
-    summary = {"scene": scene.to_dict(), "dt_s": sim.dt, "steps": 40, "arch": "x64", "deterministic": True,
-               "wall_time_s": 12.5}
+    summary = {"status": "ok", "scene": scene.to_dict(), "dt_s": sim.dt, "steps": 40, "arch": "x64",
+               "deterministic": True, "wall_time_s": 12.5}
     write_outputs(src, sim, summary)
     assert module.main([str(src), str(dst), "--t-end", "2.0", "--average-window", "0.5"]) == 0
     header, state = read_checkpoint(dst)
@@ -691,6 +691,9 @@ def test_a_checkpoint_from_a_final_state_continues_the_run_as_its_own_checkpoint
     (src / "summary.json").write_text(json.dumps(paper))
     assert module.main([str(src), str(tmp_path / "z"), "--t-end", "2.0"]) == 2
     assert "only the accurate scheme" in capsys.readouterr().err
+    (src / "summary.json").write_text(json.dumps({**summary, "status": "diverged"}))
+    assert module.main([str(src), str(tmp_path / "w"), "--t-end", "2.0"]) == 2
+    assert "did not finish" in capsys.readouterr().err
 
 
 def test_the_wake_length_series_reads_each_snapshot_and_their_scatter(tmp_path, capsys):
