@@ -99,3 +99,22 @@ def read_checkpoint(folder: Path) -> tuple[dict, dict]:
     # the earlier legs' wall time: None from a checkpoint that did not record it
     state["wall_time_s"] = header.get("wall_time_s")
     return header, state
+
+
+def check_new_run_folder(folder: Path) -> None:
+    """ValueError if ``folder`` already holds a checkpoint (a continuation is written into a new
+    run folder, never over a run's own)."""
+    if (Path(folder) / NAME).exists():
+        raise ValueError(f"{folder} already holds a checkpoint")
+
+
+def write_continuation(folder: Path, header: dict, state: dict, note_name: str, note: dict) -> Path:
+    """A new run folder that ``taichi-sph run --resume FOLDER`` continues: the checkpoint
+    (:func:`save_checkpoint`) and ``note_name`` (JSON) saying what was rebuilt or changed."""
+    from .outputs import write_json
+    folder = Path(folder)
+    check_new_run_folder(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = save_checkpoint(folder, header, state)
+    write_json(folder / note_name, note)
+    return path

@@ -31,8 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from taichi_sph.scene import SceneError, scene_from_dict
-from taichi_sph_apps.checkpoint import save_checkpoint
-from taichi_sph_apps.outputs import write_json
+from taichi_sph_apps.checkpoint import check_new_run_folder, write_continuation
 
 RECORD = ("x", "v", "rho", "kind")   # the accurate scheme's particle record (ParticleState.record)
 
@@ -98,8 +97,7 @@ def main(argv=None) -> int:
     ap.add_argument("--average-window", type=float, default=None)
     args = ap.parse_args(argv)
     try:
-        if (args.dst / "checkpoint.npz").exists():
-            raise ValueError(f"{args.dst} already holds a checkpoint")
+        check_new_run_folder(args.dst)
         try:
             summary = json.loads((args.src / "summary.json").read_text())
             with np.load(args.src / "final_state.npz") as data:
@@ -110,9 +108,7 @@ def main(argv=None) -> int:
     except (SceneError, ValueError, KeyError) as exc:
         print(f"checkpoint_from_final_state: error: {exc}", file=sys.stderr)
         return 2
-    args.dst.mkdir(parents=True, exist_ok=True)
-    save_checkpoint(args.dst, header, state)
-    write_json(args.dst / "continued_from.json", {"source": str(args.src), **change})
+    write_continuation(args.dst, header, state, "continued_from.json", {"source": str(args.src), **change})
     print(f"checkpoint at t = {change['time_s']:g} s (step {change['step']}, {change['particles']} "
           f"particles); resume with: taichi-sph run --resume {args.dst}")
     return 0

@@ -36,8 +36,8 @@ import numpy as np
 
 from taichi_sph.equation_of_state import tait_density_np, tait_pressure_np
 from taichi_sph.scene import SceneError, scene_from_dict
-from taichi_sph_apps.checkpoint import CheckpointError, read_checkpoint, save_checkpoint
-from taichi_sph_apps.outputs import write_json
+from taichi_sph_apps.checkpoint import (CheckpointError, check_new_run_folder, read_checkpoint,
+                                       write_continuation)
 
 
 def switch_sound_speed(header: dict, state: dict, factor: float, t_end: float | None = None,
@@ -93,16 +93,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         header, state = read_checkpoint(args.src)
-        if (args.dst / "checkpoint.npz").exists():
-            raise ValueError(f"{args.dst} already holds a checkpoint")
+        check_new_run_folder(args.dst)
         header, state, change = switch_sound_speed(header, state, args.sound_speed_factor, args.t_end,
                                                    args.average_window)
     except (CheckpointError, SceneError, ValueError) as exc:
         print(f"resume_at_sound_speed: error: {exc}", file=sys.stderr)
         return 2
-    args.dst.mkdir(parents=True, exist_ok=True)
-    save_checkpoint(args.dst, header, state)
-    write_json(args.dst / "switch.json", {"source": str(args.src), **change})
+    write_continuation(args.dst, header, state, "switch.json", {"source": str(args.src), **change})
     print(f"c0 {change['c0_from']:g} -> {change['c0_to']:g} m/s at t = {change['switch_time_s']:g} s, "
           f"dt / {change['step_multiple']}; resume with: taichi-sph run --resume {args.dst}")
     return 0
