@@ -4,6 +4,7 @@ earlier files whole; results are readable by others (umask, not 0600); kill -9 w
 (root only; skipped where mounting is not allowed)."""
 import json
 import os
+import re
 import signal
 import stat
 import subprocess
@@ -15,6 +16,13 @@ import pytest
 
 RUN = [sys.executable, "-m", "taichi_sph_apps.cli", "run", "--set", "dp=0.05",
        "--set", "start.damping_steps=40", "--set", "start.ramp_steps=800", "--arch", "cpu"]
+
+
+def own_lines(stderr: str) -> list[str]:
+    """The command's own stderr lines: without Taichi's runtime log lines ("[W 12/24/26 ...]
+    ... ticache.lock failed", printed at exit when another process holds the shared kernel
+    cache, as the other test worker or a run beside the suite may), which are not ours."""
+    return [line for line in stderr.strip().splitlines() if not re.match(r"\[[WIE] \d", line)]
 
 
 @pytest.fixture
@@ -42,7 +50,7 @@ def test_a_full_disk_gives_one_line_and_keeps_the_earlier_files(tmpfs):
     (tmpfs / "summary.json").write_text(earlier)
     proc = subprocess.run(RUN + ["--set", "t_end=0.2", "--out", str(tmpfs)], capture_output=True, text=True,
                           timeout=300)
-    lines = proc.stderr.strip().splitlines()
+    lines = own_lines(proc.stderr)
     assert proc.returncode == 3, proc.stderr
     assert "Traceback" not in proc.stderr and lines[-1].startswith("taichi-sph: error: cannot write")
     assert "No space left on device" in lines[-1]
@@ -66,7 +74,7 @@ def test_a_read_only_out_during_the_run_gives_one_line(tmpfs):
     subprocess.run(["mount", "-o", "remount,ro", str(roomy_tmpfs)], check=True)
     err = proc.communicate(timeout=300)[1]
     assert proc.returncode == 3 and "Traceback" not in err
-    assert err.strip().splitlines()[-1].startswith("taichi-sph: error: cannot write")
+    assert own_lines(err)[-1].startswith("taichi-sph: error: cannot write")
     assert (roomy_tmpfs / "checkpoint.npz").exists()              # the one written before, whole
 
 
