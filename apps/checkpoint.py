@@ -29,11 +29,16 @@ def _digest(array: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(array).tobytes()).hexdigest()
 
 
+def resume_arch(used: str | None) -> str:
+    """The arch a resume asks for, from the one a run used (Taichi's name): cuda or vulkan as
+    they are, else cpu (x64, arm64)."""
+    return used if used in ("cuda", "vulkan") else "cpu"
+
+
 def _requested_arch() -> str:
-    """The arch a resume asks for: the one this run uses (cpu for x64/arm64)."""
+    """The arch a resume of this run asks for (:func:`resume_arch` of the one it uses)."""
     from taichi_sph.runtime import taichi_status
-    arch = taichi_status().get("arch", "cpu")
-    return arch if arch in ("cuda", "vulkan") else "cpu"
+    return resume_arch(taichi_status().get("arch", "cpu"))
 
 
 MOTION_ARRAYS = ("body_theta", "body_center")

@@ -32,8 +32,8 @@ def git_revision() -> str:
 def run_wake_length(summary: dict, final_state, scene) -> tuple[float | None, str | None]:
     """(L/D, where it came from) of a finished run's steady wake: the mean flow's over its averaging
     window where the run sampled it (``wake_length_samples``: taichi_sph_apps.wake_sampler), else
-    one snapshot's, the final state's (``final_state``: a callable giving it, or None where there is
-    none; runs from before 2026-12-24)."""
+    one snapshot's, the final state's (``final_state``: a callable that gives it, or None where
+    the run kept none; runs from before 2026-12-24)."""
     if summary.get("wake_length_samples"):
         return summary.get("wake_length"), f"window mean of {summary['wake_length_samples']} snapshots"
     state = final_state()

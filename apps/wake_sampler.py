@@ -28,32 +28,52 @@ WAKE_KEYS = ("wake_length", "wake_length_scatter", "wake_length_samples", "wake_
              "wake_length_to_s")
 
 
+class MeanProfile:
+    """Centreline profiles (:func:`taichi_sph_apps.analytic.centreline_profile`) added snapshot by
+    snapshot: each snapshot's own L/D, and the L/D of their sum, the time-averaged flow's."""
+
+    def __init__(self, scene):
+        self.scene, self.rear = scene, body_rear(scene)
+        self.centres = self.sums = self.counts = None
+        self.lengths: list[float | None] = []
+
+    def add(self, state: dict) -> float | None:
+        """Add one snapshot (x, v, kind); returns its own L/D."""
+        centres, sums, counts = centreline_profile(state, self.scene, self.rear)
+        if self.sums is None:
+            self.centres, self.sums, self.counts = centres, sums.astype(float), counts.astype(np.int64)
+        else:
+            self.sums += sums
+            self.counts += counts
+        length = profile_wake_length(centres, sums, counts, self.scene, self.rear)
+        self.lengths.append(length)
+        return length
+
+    def mean_flow_length(self) -> float | None:
+        """L/D of the summed profile (None before any snapshot)."""
+        if self.sums is None:
+            return None
+        return profile_wake_length(self.centres, self.sums, self.counts, self.scene, self.rear)
+
+
 class WakeSampler:
     """RunLoop hook: the centreline profile at ``samples`` steps evenly spread from the averaging
     window's first step (or the run's first, if later) to the last."""
 
     def __init__(self, sim, total_steps: int, samples: int = WAKE_SAMPLES):
         scene = sim.scene
-        self.scene, self.total_steps = scene, int(total_steps)
-        self.rear = body_rear(scene)
+        self.total_steps = int(total_steps)
+        self.profile = MeanProfile(scene)
         # the force window's: the last average_window seconds before the run's last step
         window_start = self.total_steps - int(math.floor(scene.output.average_window / sim.dt + 1e-9))
         first = max(sim.step_count, window_start, 0)
         self.steps = sorted({int(round(k)) for k in np.linspace(first, self.total_steps, max(1, samples))}
                             if first <= self.total_steps else set())
         self.next_step = self.steps[0] if self.steps else None
-        self.sums = self.counts = self.centres = None
-        self.lengths: list[float | None] = []
         self.times: list[float] = []
 
     def at_step(self, sim) -> None:
-        centres, sums, counts = centreline_profile(sim.snapshot(), self.scene, self.rear)
-        if self.sums is None:
-            self.centres, self.sums, self.counts = centres, sums.astype(float), counts.astype(np.int64)
-        else:
-            self.sums += sums
-            self.counts += counts
-        self.lengths.append(profile_wake_length(centres, sums, counts, self.scene, self.rear))
+        self.profile.add(sim.snapshot())
         self.times.append(float(sim.time))
         later = [k for k in self.steps if k > sim.step_count]
         self.next_step = later[0] if later else None
@@ -64,9 +84,8 @@ class WakeSampler:
         the number of samples and the times they span."""
         if not self.times:
             return {k: None for k in WAKE_KEYS}
-        single = [v for v in self.lengths if v is not None]
-        mean_flow = profile_wake_length(self.centres, self.sums, self.counts, self.scene, self.rear)
-        return {"wake_length": mean_flow,
+        single = [v for v in self.profile.lengths if v is not None]
+        return {"wake_length": self.profile.mean_flow_length(),
                 "wake_length_scatter": float(np.std(single, ddof=1)) if len(single) >= 2 else None,
                 "wake_length_samples": len(self.times),
                 "wake_length_from_s": self.times[0], "wake_length_to_s": self.times[-1]}

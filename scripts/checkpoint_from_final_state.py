@@ -31,15 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from taichi_sph.scene import SceneError, scene_from_dict
-from taichi_sph_apps.checkpoint import check_new_run_folder, write_continuation
+from taichi_sph_apps.checkpoint import check_new_run_folder, resume_arch, write_continuation
 
 RECORD = ("x", "v", "rho", "kind")   # the accurate scheme's particle record (ParticleState.record)
-
-
-def _requested_arch(used: str | None) -> str:
-    """The arch a resume asks for, from the one the run used (Taichi's name: x64, arm64, cuda,
-    vulkan): the CPU for a CPU run, else the same device."""
-    return "cpu" if used in (None, "x64", "arm64", "cpu") else used if used in ("cuda", "vulkan") else "auto"
 
 
 def rebuild(summary: dict, final: dict, t_end: float, average_window: float | None = None
@@ -80,7 +74,7 @@ def rebuild(summary: dict, final: dict, t_end: float, average_window: float | No
     header = {"scene": scene.to_dict(), "step_count": steps,
               "particle_steps": int(summary.get("steps") or steps) * particles,   # a tally for the rate only
               "dt": dt, "time_s": steps * dt, "deterministic": bool(summary.get("deterministic", False)),
-              "arch": _requested_arch(summary.get("arch")),
+              "arch": resume_arch(summary.get("arch")),
               "extra": {}, "wall_time_s": summary.get("wall_time_all_legs_s") or summary.get("wall_time_s")}
     change = {"time_s": steps * dt, "step": steps, "particles": particles, "t_end": scene.t_end,
               "average_window": scene.output.average_window,

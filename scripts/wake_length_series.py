@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from taichi_sph.scene import SceneError, scene_from_dict
-from taichi_sph_apps.analytic import centreline_profile, profile_wake_length
 from taichi_sph_apps.particle_output import read_pvd
 from taichi_sph_apps.references import range_error, reference_for
+from taichi_sph_apps.wake_sampler import MeanProfile
 
 
 def run_scene(folder: Path):
@@ -50,13 +50,12 @@ def series(folder: Path) -> list[tuple[float, Path]]:
     return sorted((t, pvd.parent / name) for t, name in read_pvd(pvd))
 
 
-def snapshot_profile(path: Path, scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The centreline profile (bin centres, sums of u, counts) of one particle file."""
+def snapshot_state(path: Path) -> dict:
+    """Positions, velocities and kinds of one particle file."""
     import meshio
     mesh = meshio.read(path)
-    state = {"x": mesh.points[:, :2], "v": mesh.point_data["velocity"][:, :2],
-             "kind": np.asarray(mesh.point_data["kind"]).astype(np.int32)}
-    return centreline_profile(state, scene)
+    return {"x": mesh.points[:, :2], "v": mesh.point_data["velocity"][:, :2],
+            "kind": np.asarray(mesh.point_data["kind"]).astype(np.int32)}
 
 
 def reference_range(scene) -> tuple[tuple[float, float], str] | None:
@@ -69,13 +68,8 @@ def reference_range(scene) -> tuple[tuple[float, float], str] | None:
 
 def measure(folder: Path, start: float = 0.0) -> dict:
     scene = run_scene(folder)
-    rows, total = [], None
-    for t, path in series(folder):
-        if t < start - 1e-9:
-            continue
-        centres, sums, counts = snapshot_profile(path, scene)
-        rows.append((t, profile_wake_length(centres, sums, counts, scene)))
-        total = (centres, sums, counts) if total is None else (centres, total[1] + sums, total[2] + counts)
+    profile = MeanProfile(scene)
+    rows = [(t, profile.add(snapshot_state(path))) for t, path in series(folder) if t >= start - 1e-9]
     values = np.array([v for _, v in rows if v is not None])
     if len(values) < 3:
         raise ValueError(f"fewer than 3 snapshots with a wake from t = {start:g} s")
@@ -83,7 +77,7 @@ def measure(folder: Path, start: float = 0.0) -> dict:
     out = {"run": str(folder), "snapshots": [{"time_s": t, "wake_length": v} for t, v in rows],
            "mean": float(values.mean()), "std": float(values.std(ddof=1)),
            "drift": float(values[-third:].mean() - values[:third].mean()),
-           "mean_flow": profile_wake_length(*total, scene)}
+           "mean_flow": profile.mean_flow_length()}
     ref = reference_range(scene)
     if ref is not None:
         (lo, hi), name = ref
