@@ -7,6 +7,15 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def _legend(ax, fontsize: int) -> None:
+    """The axes' legend, or a note that no run is drawn there (a partial report: no finished runs)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=fontsize)
+    else:
+        ax.text(0.5, 0.5, "no finished runs", transform=ax.transAxes, ha="center", va="center",
+                fontsize=fontsize)
+
+
 def _save(fig, plt, path: Path) -> str:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -35,7 +44,7 @@ def _plot_error_vs_runtime(data: dict, out: Path, machine: str, plt) -> str:
     axes[0].set_ylabel("|relative error| vs OpenFOAM (free-slip channel)")
     axes[0].set_title("Paper scheme: error against run time")
     axes[0].grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8)
+    _legend(axes[0], 8)
     for group, marker in (("poiseuille", "o"), ("taylor_green", "s")):
         for pairs, block in data.get(group, {}).items():
             pts = [(r["wall_time_s"], r["l2_error"]) for r in block["levels"]
@@ -47,7 +56,7 @@ def _plot_error_vs_runtime(data: dict, out: Path, machine: str, plt) -> str:
     axes[1].set_ylabel("relative L2 velocity error")
     axes[1].set_title("Analytic scenes: error against run time")
     axes[1].grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=8)
+    _legend(axes[1], 8)
     fig.suptitle(f"taichi_sph validation, {machine}", fontsize=8)
     return _save(fig, plt, out / "error_vs_runtime.png")
 
@@ -71,7 +80,7 @@ def _plot_averaging_window(data: dict, out: Path, plt) -> str:
     ax.set_ylabel("relative statistical error (spread of window values)")
     ax.set_title("Statistical error against the averaging window (paper table runs)", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    _legend(ax, 8)
     return _save(fig, plt, out / "averaging_window.png")
 
 
@@ -104,7 +113,7 @@ def _plot_schemes(data: dict, out: Path, machine: str, plt) -> str | None:
                      fontsize=8)
         ax.grid(True, which="both", alpha=0.3)
         if ax.has_data():
-            ax.legend(fontsize=7)
+            _legend(ax, 7)
     fig.suptitle(f"Error against run time, both schemes, on {machine}", fontsize=8)
     return _save(fig, plt, out / "error_vs_runtime_schemes.png")
 

@@ -88,12 +88,12 @@ def test_paper_part_has_no_accurate_numbers(report):
 def test_accurate_ladder_errors_and_skipped_rung(report):
     data, text, *_ = report
     block = data["accurate"]["ladder"][100]
-    base, _, _, finest = block["levels"]
+    base, *_, finest = block["levels"]
     assert base["err_cd"] == pytest.approx(0.05) and base["err_cl_amplitude"] == pytest.approx(0.20)
     assert base["err_cd_pressure"] == pytest.approx(0.0, abs=1e-12)
     assert finest["status"] == "not run" and "GPU" in finest["reason"]
-    assert block["finest_vs_richardson"]["cd"]["why"] == "D/dp 25 not run"
-    assert "Finest rung (D/dp 25) C_D against the Richardson value: not checked: D/dp 25 not run." in text
+    assert block["finest_vs_richardson"]["cd"]["why"] == "D/dp 35 not run"
+    assert "Finest rung (D/dp 35) C_D against the Richardson value: not checked: D/dp 35 not run." in text
     # each rung's own averaging window, and the window the case set asks of the Re 100 rungs
     assert "| 6.25 | 1000 | 100 | 158 | 30-45 | 1.5299 | +5.0 % |" in text
     assert "The cases run to t = 45 s and average over t = 30-45 s at a step of 0.5 h/c0" in text
@@ -239,18 +239,19 @@ def _stored_report(report, tmp_path):
 
 
 def test_a_long_rung_run_on_its_own_is_added_to_the_stored_report(report, tmp_path):
-    """`validation_report DIR --add-run RUN_DIR`: the finished runs of two accurate-ladder cases
+    """`validation_report DIR --add-run RUN_DIR`: the finished runs of four accurate-ladder cases
     (one resumed, its earlier legs' wall time not recorded) fill their levels; the Re 100 ladder
-    then has three rungs, so its Richardson order and extrapolation are computed; a run of
-    another scene is refused in one line."""
+    then has five rungs, so its Richardson order and extrapolation over the finest three are
+    computed; a run of another scene is refused in one line."""
     from taichi_sph_apps.validation_report import main
     data, by_name, folder = _stored_report(report, tmp_path)
     runs = []
-    # C_D = ref (1 + 0.008 + 0.003 (dp / dp_25)^2): second order on the unequal ratios 12.5 : 17.7 : 25
-    second_order = {d: 0.008 + 0.003 * (25.0 / d) ** 2 for d in (12.5, 17.7, 25.0)}
+    # C_D = ref (1 + 0.008 + 0.003 (dp / dp_35)^2): second order on the unequal ratios 17.7 : 25 : 35
+    second_order = {d: 0.008 + 0.003 * (35.0 / d) ** 2 for d in (12.5, 17.7, 25.0, 35.0)}
     for name, err, extra in (("accurate_ladder_re100_D12.5", second_order[12.5], {}),
                              ("accurate_ladder_re100_D17.7", second_order[17.7], {}),
-                             ("accurate_ladder_re100_D25", second_order[25.0], {"resumed_from_step": 5000})):
+                             ("accurate_ladder_re100_D25", second_order[25.0], {}),
+                             ("accurate_ladder_re100_D35", second_order[35.0], {"resumed_from_step": 5000})):
         run = tmp_path / name
         run.mkdir()
         (run / "summary.json").write_text(json.dumps(_summary(by_name[name], **_channel(err, 0.0, 0.1, 900.0),
@@ -259,21 +260,21 @@ def test_a_long_rung_run_on_its_own_is_added_to_the_stored_report(report, tmp_pa
     assert main([str(folder), *(a for r in runs for a in ("--add-run", str(r)))]) == 0
     stored = json.loads((folder / "validation.json").read_text())
     block = stored["accurate"]["ladder"]["100"]
-    assert [r["status"] for r in block["levels"]] == ["ok", "ok", "ok", "ok"]
-    assert [r["d_over_dp"] for r in block["levels"]] == pytest.approx([6.25, 12.5, 17.7, 25.0])
+    assert [r["status"] for r in block["levels"]] == ["ok"] * 5
+    assert [r["d_over_dp"] for r in block["levels"]] == pytest.approx([6.25, 12.5, 17.7, 25.0, 35.0])
     # Richardson over the finest three at their own ratios recovers order 2 and the limit 1.008 ref
-    assert block["richardson_d_over_dp"] == pytest.approx([12.5, 17.7, 25.0])
-    assert block["refinement_ratios"] == pytest.approx([17.7 / 12.5, 25.0 / 17.7])
+    assert block["richardson_d_over_dp"] == pytest.approx([17.7, 25.0, 35.0])
+    assert block["refinement_ratios"] == pytest.approx([25.0 / 17.7, 35.0 / 25.0])
     assert block["richardson_cd"]["order"] == pytest.approx(2.0, rel=1e-6)
     assert block["richardson_cd"]["extrapolated"] == pytest.approx(1.008 * CHANNEL_100["cd"], rel=1e-9)
     conv = block["convergence"]["cd"]
     assert conv["order"]["pass"] and conv["extrapolated"]["pass"] and not conv["finest"]["pass"]
-    assert block["levels"][3]["wall_time_partial"] and not block["levels"][2]["wall_time_partial"]
+    assert block["levels"][4]["wall_time_partial"] and not block["levels"][3]["wall_time_partial"]
     text = (folder / "report.md").read_text()
-    assert "Richardson extrapolation over D/dp 12.5, 17.7, 25 (refinement ratios 1.416, 1.412" in text
-    assert ("Convergence targets, C_D (reference ±1 %, order 1-3): finest rung (D/dp 25) +1.10 % from the "
+    assert "Richardson extrapolation over D/dp 17.7, 25, 35 (refinement ratios 1.412, 1.400" in text
+    assert ("Convergence targets, C_D (reference ±1 %, order 1-3): finest rung (D/dp 35) +1.10 % from the "
             "reference, miss; extrapolated +0.80 %, pass; observed order 2.00, pass.") in text
-    assert "| 25 | 1000 | 100 | ≥ 900 |" in text and "accurate_ladder_re100_D25" in text.split("## 1.")[0]
+    assert "| 35 | 1000 | 100 | ≥ 900 |" in text and "accurate_ladder_re100_D35" in text.split("## 1.")[0]
     # a wide-domain run at D/dp 12.5 (issue 13 item 4) goes beside the D/dp 6.25 row of its Re
     wide = tmp_path / "wide"
     wide.mkdir()
