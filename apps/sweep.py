@@ -125,6 +125,29 @@ def build_sweep(scene_path: str | None, grids, overrides: dict) -> list[SweepCas
     return cases
 
 
+def start_note(cases: list[SweepCase]) -> str | None:
+    """A note where the cases step at different time steps (a grid over dp, c0, courant, ...) while
+    their start-up is given in steps: its damping and ramp then last a different time in each
+    case, so the cases are not one problem at different resolutions (``taichi-sph converge``
+    refuses such a ladder). None where every start-up is in seconds or the step is shared."""
+    steps = {c.scene.time_step for c in cases}
+    if len(steps) < 2:
+        return None
+    in_steps = [part for part in ("damping", "ramp")
+                if any(getattr(c.scene.start, f"{part}_time") <= 0 < getattr(c.scene.start, f"{part}_steps")
+                       for c in cases)]
+    if not in_steps:
+        return None
+    keys = " ".join(f"--set start.{part}_time=SECONDS" for part in in_steps)
+    spans = ", ".join(
+        f"{part} {min(getattr(c.scene.start, f'{part}_steps') * c.scene.time_step for c in cases):.3g}-"
+        f"{max(getattr(c.scene.start, f'{part}_steps') * c.scene.time_step for c in cases):.3g} s"
+        for part in in_steps)
+    return (f"note: the cases step at {min(steps):.3g}-{max(steps):.3g} s and their start-up is given in "
+            f"steps, so it lasts {spans}; {keys} keeps one start-up in seconds (taichi-sph converge "
+            "needs that)")
+
+
 def _body_files(cases) -> dict[str, str]:
     """SHA-256 of every polygon file a case's bodies read (a changed outline is another sweep)."""
     files = sorted({b.file for c in cases for b in c.scene.bodies if b.shape == "polygon" and b.file})
@@ -263,6 +286,9 @@ def main_sweep(args) -> int:
     except (SceneError, ValueError, OutputError) as exc:
         print(f"taichi-sph: error: {exc}", file=sys.stderr)
         return 2
+    note = start_note(cases)
+    if note:
+        print(f"taichi-sph sweep: {note}", file=sys.stderr)
     jobs = args.jobs or default_jobs()
     specs = specs_of(cases, args.scene, args.out, args.arch, args.checkpoint_every)
     shape = " x ".join(str(len(v)) for _, v in grids)

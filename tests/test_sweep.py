@@ -305,3 +305,22 @@ def test_a_changed_polygon_file_is_another_sweep(tmp_path):
     changed = sweep_settings(None, grids, overrides, build_sweep(None, grids, overrides))
     with pytest.raises(SceneError, match="polygon files differ"):
         claim_folder(out, changed)
+
+
+def test_a_grid_over_the_time_step_notes_a_start_up_in_steps():
+    """Cases at different dp with the start-up in steps start for different times: the sweep says
+    so and names the keys that keep one start-up in seconds; given in seconds, or on one time step,
+    it says nothing."""
+    from taichi_sph_apps.sweep import build_sweep, start_note
+    grids = [("dp", ["0.05", "0.025"])]
+    steps = {"start.damping_steps": "10", "start.ramp_steps": "40"}
+    note = start_note(build_sweep(None, grids, steps))
+    assert note and "--set start.damping_time=SECONDS --set start.ramp_time=SECONDS" in note
+    cases = build_sweep(None, grids, steps)
+    coarse, fine = sorted(cases, key=lambda c: -c.scene.time_step)
+    assert f"ramp {40 * fine.scene.time_step:.3g}-{40 * coarse.scene.time_step:.3g} s" in note
+    half = {"start.damping_time": "0.1", "start.ramp_steps": "40"}
+    assert "damping_time" not in start_note(build_sweep(None, grids, half))
+    seconds = {"start.damping_time": "0.1", "start.ramp_time": "0.4"}
+    assert start_note(build_sweep(None, grids, seconds)) is None
+    assert start_note(build_sweep(None, [("re", ["20", "40"])], steps)) is None
