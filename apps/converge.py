@@ -101,7 +101,8 @@ def load_run(path: Path) -> dict:
                 if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
                     raise ConvergeError(f"{file}: {k} is {value!r}, not a number")
     return {"path": str(path), "summary": summary, "scene": keys, "dt": dt,
-            "start_steps": start_steps, "step_in_cfl": dt / scene.dt_cfl, "today_dt": scene.time_step,
+            "start_steps": start_steps, "has_inflow": scene.has_inflow, "step_in_cfl": dt / scene.dt_cfl,
+            "today_dt": scene.time_step,
             "dp": float(scene.dp), "d_over_dp": scene.l_ref / scene.dp,
             "wall_s": summary.get("wall_time_all_legs_s") or summary.get("wall_time_s"),
             "particles": summary.get("particles"), "body_scene": scene, "device": _device_name(summary)}
@@ -145,6 +146,8 @@ def check_one_scene(runs: list[dict]) -> None:
     _check_time_step_rule(runs)
     for run in runs[1:]:
         for key in STEP_KEYS:
+            if key == "start.ramp_steps" and not first.get("has_inflow", True):
+                continue   # no inflow to ramp: its length changes nothing
             sa, sb = first["start_steps"][key] * first["dt"], run["start_steps"][key] * run["dt"]
             if abs(sa - sb) > 0.5 * (first["dt"] + run["dt"]) * (1.0 + 1e-9):   # a rounded step each
                 raise ConvergeError(f"{run['path']}: {key} is {sb:.4g} s, {first['path']} has "

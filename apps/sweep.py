@@ -127,25 +127,36 @@ def build_sweep(scene_path: str | None, grids, overrides: dict) -> list[SweepCas
 
 def start_note(cases: list[SweepCase]) -> str | None:
     """A note where the cases step at different time steps (a grid over dp, c0, courant, ...) while
-    their start-up is given in steps: its damping and ramp then last a different time in each
-    case, so the cases are not one problem at different resolutions (``taichi-sph converge``
-    refuses such a ladder). None where every start-up is in seconds or the step is shared."""
-    steps = {c.scene.time_step for c in cases}
+    their start-up is given in steps: its damping and ramp (the ramp only where an inflow ramps)
+    then last a different time in each case, so the cases are not one problem at different
+    resolutions (``taichi-sph converge`` refuses such a ladder). None where every start-up is in
+    seconds or the step is shared."""
+    steps = sorted({c.scene.time_step for c in cases})
     if len(steps) < 2:
         return None
-    in_steps = [part for part in ("damping", "ramp")
-                if any(getattr(c.scene.start, f"{part}_time") <= 0 < getattr(c.scene.start, f"{part}_steps")
-                       for c in cases)]
-    if not in_steps:
+
+    def in_steps(case, part: str) -> bool:
+        if part == "ramp" and not case.scene.has_inflow:
+            return False
+        start = case.scene.start
+        return getattr(start, f"{part}_time") <= 0 < getattr(start, f"{part}_steps")
+
+    parts = [part for part in ("damping", "ramp") if any(in_steps(c, part) for c in cases)]
+    if not parts:
         return None
-    keys = " ".join(f"--set start.{part}_time=SECONDS" for part in in_steps)
-    spans = ", ".join(
-        f"{part} {min(getattr(c.scene.start, f'{part}_steps') * c.scene.time_step for c in cases):.3g}-"
-        f"{max(getattr(c.scene.start, f'{part}_steps') * c.scene.time_step for c in cases):.3g} s"
-        for part in in_steps)
-    return (f"note: the cases step at {min(steps):.3g}-{max(steps):.3g} s and their start-up is given in "
-            f"steps, so it lasts {spans}; {keys} keeps one start-up in seconds (taichi-sph converge "
-            "needs that)")
+
+    def span(values) -> str:
+        low, high = f"{min(values):.3g}", f"{max(values):.3g}"
+        return f"{low} s" if low == high else f"{low} to {high} s"
+
+    def length(part: str) -> str:
+        return span([getattr(c.scene.start, f"{part}_steps") * c.scene.time_step for c in cases])
+
+    lengths = "; ".join(f"the {part} {length(part)}" for part in parts)
+    keys = " ".join(f"--set start.{part}_time=SECONDS" for part in parts)
+    return (f"note: the cases step at {span(steps)} and their start-up is given in steps, so it lasts "
+            f"{lengths}; give {keys} so that every case starts up for the same time, or scale the "
+            "steps with the time step (taichi-sph converge refuses a ladder whose start-ups differ)")
 
 
 def _body_files(cases) -> dict[str, str]:

@@ -265,3 +265,17 @@ def test_a_second_body_s_polygon_file_is_compared_by_its_contents(tmp_path):
     check_one_scene([run(0.04, one), run(0.02, two)])
     with pytest.raises(ValueError, match=r"body\[2\].file"):
         check_one_scene([run(0.04, one), run(0.02, other)])
+
+
+def test_a_ramp_without_an_inflow_is_not_compared():
+    """A scene without an inflow (Taylor-Green, Poiseuille) has nothing to ramp: ladders whose ramp
+    lasts different times are one scene there, and not where an inflow ramps."""
+    from taichi_sph_apps.converge import check_one_scene
+
+    def run(dp, has_inflow):
+        return {"path": f"D{dp}", "scene": {"dp": dp}, "dt": dp, "step_in_cfl": 0.5, "today_dt": dp,
+                "start_steps": {"start.damping_steps": 0, "start.ramp_steps": 40}, "dp": dp,
+                "has_inflow": has_inflow}
+    check_one_scene([run(0.04, False), run(0.02, False)])
+    with pytest.raises(ValueError, match="start.ramp_steps is .* s: not one scene"):
+        check_one_scene([run(0.04, True), run(0.02, True)])

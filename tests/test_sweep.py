@@ -13,6 +13,8 @@ import pytest
 
 from taichi_sph_apps.cli import main
 
+SCENES = Path(__file__).resolve().parents[1] / "assets" / "scenes"
+
 pytest.importorskip("distributed")
 
 TOY = ["--set", "dp=0.05", "--set", "start.damping_steps=10", "--set", "start.ramp_steps=40",
@@ -309,18 +311,21 @@ def test_a_changed_polygon_file_is_another_sweep(tmp_path):
 
 def test_a_grid_over_the_time_step_notes_a_start_up_in_steps():
     """Cases at different dp with the start-up in steps start for different times: the sweep says
-    so and names the keys that keep one start-up in seconds; given in seconds, or on one time step,
-    it says nothing."""
+    so and names the keys that keep one start-up in seconds; given in seconds, on one time step,
+    or a ramp in a scene without an inflow, it says nothing of it."""
     from taichi_sph_apps.sweep import build_sweep, start_note
     grids = [("dp", ["0.05", "0.025"])]
     steps = {"start.damping_steps": "10", "start.ramp_steps": "40"}
-    note = start_note(build_sweep(None, grids, steps))
-    assert note and "--set start.damping_time=SECONDS --set start.ramp_time=SECONDS" in note
     cases = build_sweep(None, grids, steps)
+    note = start_note(cases)
+    assert note and "--set start.damping_time=SECONDS --set start.ramp_time=SECONDS" in note
     coarse, fine = sorted(cases, key=lambda c: -c.scene.time_step)
-    assert f"ramp {40 * fine.scene.time_step:.3g}-{40 * coarse.scene.time_step:.3g} s" in note
-    half = {"start.damping_time": "0.1", "start.ramp_steps": "40"}
-    assert "damping_time" not in start_note(build_sweep(None, grids, half))
+    assert f"the ramp {40 * fine.scene.time_step:.3g} to {40 * coarse.scene.time_step:.3g} s" in note
+    half = start_note(build_sweep(None, grids, {"start.damping_time": "0.1", "start.ramp_steps": "40"}))
+    assert half and "start.ramp_time" in half and "damping_time" not in half
     seconds = {"start.damping_time": "0.1", "start.ramp_time": "0.4"}
     assert start_note(build_sweep(None, grids, seconds)) is None
     assert start_note(build_sweep(None, [("re", ["20", "40"])], steps)) is None
+    no_inflow = start_note(build_sweep(str(SCENES / "taylor_green.toml"), [("dp", ["0.1", "0.05"])],
+                                       {"start.damping_steps": "0", "start.ramp_steps": "40"}))
+    assert no_inflow is None
