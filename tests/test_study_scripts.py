@@ -734,3 +734,47 @@ def test_the_wake_length_series_reads_each_snapshot_and_their_scatter(tmp_path, 
     (tmp_path / "empty" / "summary.json").write_text(json.dumps({"scene": scene.to_dict()}))
     assert module.main([str(tmp_path / "empty")]) == 2
     assert "--write-particles" in capsys.readouterr().err
+
+
+def test_lift_bands_splits_a_pair_s_lift_into_its_peak_the_band_and_the_noise(tmp_path, capsys):
+    """lift_bands on a tandem pair's history: the downstream lift, a tone of amplitude 0.1 at St 0.12
+    plus a tone of 0.04 at St 0.3 (the rest of the shedding band) and one of 0.05 at St 2 (above
+    it), comes apart into rms A / sqrt 2 per band; the upstream body's drag switches level half way,
+    which its block means show; a body without St and no --peak exits 2."""
+    tool = _script("lift_bands")
+    scene = load_scene(SCENES / "tandem_cylinders_re100.toml")
+    t = np.arange(0.0, 40.0, 0.002)
+    hz = 1.0 / 0.25   # St 1 at D = 0.25 m, U = 1 m/s
+    down = (0.1 * np.sin(2 * np.pi * 0.12 * hz * t) + 0.04 * np.sin(2 * np.pi * 0.3 * hz * t)
+            + 0.05 * np.sin(2 * np.pi * 2.0 * hz * t))
+    up_cd = np.where(t < 20.0, 1.2, 1.3)
+    folder = tmp_path / "pair"
+    folder.mkdir()
+    bodies = [{"name": "upstream", "st": None, "diameter_m": 0.25},
+              {"name": "downstream", "st": 0.12, "diameter_m": 0.25}]
+    (folder / "summary.json").write_text(json.dumps(
+        {"average_from_s": 0.0, "average_to_s": 40.0, "scene": scene.to_dict(), "bodies": bodies}))
+    zero = 0 * t
+    table = np.column_stack([t, zero, zero, up_cd, zero, zero, zero, zero + 0.1, down])
+    np.savetxt(folder / "forces.csv", table, delimiter=",", comments="",
+               header="time,upstream_fx,upstream_fy,upstream_cd,upstream_cl,"
+                      "downstream_fx,downstream_fy,downstream_cd,downstream_cl")
+    rows = {r["body"]: r for r in tool.analyse(folder, None, None, (0.10, 0.14), 10.0)}
+    d = rows["downstream"]
+    assert d["rms_peak"] == pytest.approx(0.1 / np.sqrt(2), rel=0.02)
+    assert d["rms_rest_of_band"] == pytest.approx(0.04 / np.sqrt(2), rel=0.02)
+    assert d["rms_above_band"] == pytest.approx(0.05 / np.sqrt(2), rel=0.02)
+    assert d["peak_over_rest"] == pytest.approx(2.5, rel=0.03)
+    assert rows["upstream"]["cd_blocks"] == pytest.approx([1.2, 1.2, 1.3, 1.3])
+    assert rows["upstream"]["st_blocks"] == [None] * 4 and all(
+        v == pytest.approx(0.12, abs=0.01) for v in d["st_blocks"])
+    # a steady tone at St 0.15 with the downstream's peak rms, the downstream's own lift as the noise
+    toned = {r["body"]: r for r in tool.analyse(folder, None, None, (0.10, 0.14), 10.0, 0.15, "downstream")}
+    assert toned["downstream"]["tone"]["noise_from"] == "downstream"
+    assert len(toned["upstream"]["tone"]["st_blocks"]) == 4
+    with pytest.raises(ValueError, match="no such body"):
+        tool.analyse(folder, None, None, (0.10, 0.14), 10.0, 0.15, "middle")
+    assert tool.main([str(folder)]) == 2
+    assert "upstream has no St" in capsys.readouterr().err
+    assert tool.main([str(folder), "--peak", "0.10,0.14"]) == 0
+    assert "| downstream | 0.1-0.14 |" in capsys.readouterr().out
