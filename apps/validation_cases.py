@@ -154,7 +154,7 @@ ACCURATE_LADDER_DP = (0.04, 0.02, 2.5 / 177, 0.01)
 # were not yet in the asymptotic range (their differences change sign; docs/validation.md). A rung
 # joins a ladder here once its run exists (an unrun finest rung leaves that Re without a Richardson
 # value): Re 20's ladder converges at 12.5-25 (order 1.0) and Re 40's D/dp 35 is running.
-ACCURATE_LADDER_FINER_DP = {100: (0.25 / 35,)}
+ACCURATE_LADDER_FINER_DP = {40: (0.25 / 35,), 100: (0.25 / 35,)}
 # The steady ladders (Re 20, 40) step at 0.25 h/c0 (sph.courant 0.5 of the scheme's 0.5 h/c0): the step
 # at which their D/dp 25 rungs ran (2026-12-16/17, 2-2.3 h each here) and so every rung of one
 # Richardson set. At 0.5 h/c0 the mean C_D moves by 0.08 % +- 0.33 % and St by 0.37 % +- 0.14 % at
