@@ -145,15 +145,15 @@ SCHAFER_TUREK = "schafer_turek_2d1.toml"
 LONG_CASE = 6e9   # particle-steps (counted double for the accurate scheme's two loops): over an hour here
 
 
-# The accurate ladder: D/dp 6.25, 12.5, 17.7 and 25, and 35 at Re 100. Richardson uses the finest
+# The accurate ladder: D/dp 6.25, 12.5, 17.7 and 25, and 35 at Re 40 and 100. Richardson uses the finest
 # three (ratios 1.416 and 1.412, or 1.412 and 1.4; 17.7 is the spacing nearest 12.5 sqrt 2 that divides
 # the channel, 2.5 m / 177). The 6.25 rung stays as the coarse end of the error-against-run-time
 # comparison.
 ACCURATE_LADDER_DP = (0.04, 0.02, 2.5 / 177, 0.01)
-# D/dp 35 (250 000 particles; Re 100 took 5.6 h here over three legs): at Re 100 the 12.5-25 rungs
+# D/dp 35 (250 000 particles; 5.6 h at Re 100, 4.6 h at Re 40, here over legs): at Re 100 the 12.5-25 rungs
 # were not yet in the asymptotic range (their differences change sign; docs/validation.md). A rung
 # joins a ladder here once its run exists (an unrun finest rung leaves that Re without a Richardson
-# value): Re 20's ladder converges at 12.5-25 (order 1.0) and Re 40's D/dp 35 is running.
+# value): Re 20's ladder converges at 12.5-25 (order 1.0) and has none yet.
 ACCURATE_LADDER_FINER_DP = {40: (0.25 / 35,), 100: (0.25 / 35,)}
 # The steady ladders (Re 20, 40) step at 0.25 h/c0 (sph.courant 0.5 of the scheme's 0.5 h/c0): the step
 # at which their D/dp 25 rungs ran (2026-12-16/17, 2-2.3 h each here) and so every rung of one
