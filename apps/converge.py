@@ -342,7 +342,11 @@ def plot_study(path: Path, s: dict) -> None:
         ax.legend(fontsize=7)
     devices = sorted({r["device"] for r in s["runs"] if r.get("device")})
     machine = f", run on {' and '.join(devices)}" if devices else ""
-    fig.suptitle(f"{s['scene']}: {len(s['runs'])} runs{machine} (taichi-sph converge)", fontsize=9)
+    import textwrap
+    title = f"{s['scene']}: {len(s['runs'])} runs{machine} (taichi-sph converge)"
+    # wrapped to the figure's width (about 11 characters per inch at this size), so a one-panel
+    # figure keeps the whole title
+    fig.suptitle("\n".join(textwrap.wrap(title, width=max(40, int(11 * 4.2 * len(rows))))), fontsize=9)
     replace_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110), suffix=".png")
 
 
