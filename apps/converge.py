@@ -17,6 +17,7 @@ import hashlib
 import json
 import math
 import sys
+import textwrap
 from pathlib import Path
 
 from taichi_sph.scene import SceneError, dotted_keys, scene_from_dict
@@ -101,7 +102,8 @@ def load_run(path: Path) -> dict:
                 if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
                     raise ConvergeError(f"{file}: {k} is {value!r}, not a number")
     return {"path": str(path), "summary": summary, "scene": keys, "dt": dt,
-            "start_steps": start_steps, "has_inflow": scene.has_inflow, "step_in_cfl": dt / scene.dt_cfl,
+            "start_steps": start_steps, "start_parts": scene.acting_start_parts,
+            "step_in_cfl": dt / scene.dt_cfl,
             "today_dt": scene.time_step,
             "dp": float(scene.dp), "d_over_dp": scene.l_ref / scene.dp,
             "wall_s": summary.get("wall_time_all_legs_s") or summary.get("wall_time_s"),
@@ -146,8 +148,8 @@ def check_one_scene(runs: list[dict]) -> None:
     _check_time_step_rule(runs)
     for run in runs[1:]:
         for key in STEP_KEYS:
-            if key == "start.ramp_steps" and not first.get("has_inflow", True):
-                continue   # no inflow to ramp: its length changes nothing
+            if key.split(".")[1].removesuffix("_steps") not in first.get("start_parts", ("damping", "ramp")):
+                continue   # a ramp without an inflow: its length changes nothing
             sa, sb = first["start_steps"][key] * first["dt"], run["start_steps"][key] * run["dt"]
             if abs(sa - sb) > 0.5 * (first["dt"] + run["dt"]) * (1.0 + 1e-9):   # a rounded step each
                 raise ConvergeError(f"{run['path']}: {key} is {sb:.4g} s, {first['path']} has "
@@ -342,7 +344,6 @@ def plot_study(path: Path, s: dict) -> None:
         ax.legend(fontsize=7)
     devices = sorted({r["device"] for r in s["runs"] if r.get("device")})
     machine = f", run on {' and '.join(devices)}" if devices else ""
-    import textwrap
     title = f"{s['scene']}: {len(s['runs'])} runs{machine} (taichi-sph converge)"
     # wrapped to the figure's width (about 11 characters per inch at this size), so a one-panel
     # figure keeps the whole title

@@ -136,7 +136,7 @@ def start_note(cases: list[SweepCase]) -> str | None:
         return None
 
     def in_steps(case, part: str) -> bool:
-        if part == "ramp" and not case.scene.has_inflow:
+        if part not in case.scene.acting_start_parts:
             return False
         start = case.scene.start
         return getattr(start, f"{part}_time") <= 0 < getattr(start, f"{part}_steps")

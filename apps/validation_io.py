@@ -75,6 +75,15 @@ def force_columns(folder: Path) -> dict[str, np.ndarray] | None:
     return {name: table[:, i] for i, name in enumerate(header)}
 
 
+def body_columns(columns: dict[str, np.ndarray], quantity: str) -> dict[str, np.ndarray]:
+    """Each body's column of ``quantity`` ("cd", "cl", ...) in a force history's columns
+    (:func:`force_columns`), by body name: NAME_cd for a run with several bodies, the plain column
+    of a run with one as "body"."""
+    suffix = f"_{quantity}"
+    return {"body" if name == quantity else name[: -len(suffix)]: col for name, col in columns.items()
+            if name == quantity or name.endswith(suffix)}
+
+
 def load_forces(folder: Path) -> dict | None:
     """forces.csv of a case folder (:func:`force_columns`): time, C_D and C_L columns (the first
     body's where there are several), or None."""

@@ -30,7 +30,7 @@ import numpy as np
 
 from taichi_sph.diagnostics import detrended, shedding
 from taichi_sph.scene import scene_from_dict
-from taichi_sph_apps.validation_io import force_columns
+from taichi_sph_apps.validation_io import body_columns, force_columns
 
 SHEDDING_BAND = (0.05, 0.5)   # St, the band of taichi_sph.diagnostics.shedding
 
@@ -50,15 +50,17 @@ def band_rms(t: np.ndarray, cl: np.ndarray, st_per_hz: float, bands) -> list[flo
             for lo, hi in bands]
 
 
+def blocks(t: np.ndarray, block_s: float) -> list[np.ndarray]:
+    """Masks of the consecutive blocks of ``block_s`` seconds (a last one shorter than half a block
+    left out)."""
+    return [(t >= a) & (t < a + block_s) for a in np.arange(t[0], t[-1] - 0.5 * block_s, block_s)]
+
+
 def block_st(t: np.ndarray, cl: np.ndarray, st_per_hz: float, block_s: float) -> list[float | None]:
     """St of each block of ``block_s`` seconds by the run's shedding detection (None where it finds
     no shedding), its limit on the relative uncertainty of St lifted."""
-    out = []
-    for a in np.arange(t[0], t[-1] - 0.5 * block_s, block_s):
-        b = (t >= a) & (t < a + block_s)
-        found = shedding(t[b], cl[b], st_per_hz, 1.0, max_relative_uncertainty=np.inf)
-        out.append(found["st"])
-    return out
+    return [shedding(t[b], cl[b], st_per_hz, 1.0, max_relative_uncertainty=np.inf)["st"]
+            for b in blocks(t, block_s)]
 
 
 def body_row(name: str, t: np.ndarray, cl: np.ndarray, cd: np.ndarray, st_per_hz: float,
@@ -68,12 +70,11 @@ def body_row(name: str, t: np.ndarray, cl: np.ndarray, cd: np.ndarray, st_per_hz
     rest_bands = [(lo, peak_lo), (peak_hi, hi)]
     at_peak, below, above, noise = band_rms(t, cl, st_per_hz, [(peak_lo, peak_hi), *rest_bands, (hi, np.inf)])
     rest = float(np.hypot(below, above))
-    starts = np.arange(t[0], t[-1] - 0.5 * block_s, block_s)
-    blocks = [float(cd[(t >= a) & (t < a + block_s)].mean()) for a in starts]
     return {"body": name, "peak_band": [peak_lo, peak_hi], "rms_peak": at_peak, "rms_rest_of_band": rest,
             "rms_above_band": noise, "peak_over_rest": at_peak / rest if rest > 0 else None,
-            "cd_mean": float(cd.mean()), "cd_block_s": block_s, "cd_blocks": blocks,
-            "st_blocks": block_st(t, cl, st_per_hz, block_s)}
+            "cd_mean": float(cd.mean()), "cd_block_s": block_s,
+            "cd_blocks": [float(cd[b].mean()) for b in blocks(t, block_s)],
+            "st_blocks": block_st(t, cl, st_per_hz, block_s), "st_per_hz": st_per_hz}
 
 
 def analyse(folder: Path, start: float | None, end: float | None, peak: tuple[float, float] | None,
@@ -90,10 +91,12 @@ def analyse(folder: Path, start: float | None, end: float | None, peak: tuple[fl
     if window.sum() < 16:
         raise ValueError(f"{folder}: fewer than 16 samples in {t0:g}-{t1:g} s")
     bodies = summary.get("bodies") or [{**summary, "name": "body"}]
+    tw = t[window]
+    lifts = {name: col[window] for name, col in body_columns(columns, "cl").items()}
+    drags = {name: col[window] for name, col in body_columns(columns, "cd").items()}
     rows = []
     for body in bodies:
         name = body["name"]
-        prefix = "" if len(bodies) == 1 and "cl" in columns else f"{name}_"
         diameter = body.get("diameter_m") or scene.l_ref
         st_per_hz = diameter / scene.u_ref
         band = peak
@@ -101,20 +104,15 @@ def analyse(folder: Path, start: float | None, end: float | None, peak: tuple[fl
             if not body.get("st"):
                 raise ValueError(f"{folder}: {name} has no St; give --peak LO,HI")
             band = (0.85 * body["st"], 1.15 * body["st"])
-        rows.append(body_row(name, t[window], columns[prefix + "cl"][window], columns[prefix + "cd"][window],
-                             st_per_hz, band, block_s))
-        rows[-1]["st_per_hz"] = st_per_hz
+        rows.append(body_row(name, tw, lifts[name], drags[name], st_per_hz, band, block_s))
     if tone_st is not None:
-        noise = next((r for r in rows if r["body"] == noise_from), None)
-        if noise is None:
+        if noise_from not in lifts:
             raise ValueError(f"--noise-from {noise_from!r}: no such body (bodies: "
                              f"{', '.join(r['body'] for r in rows)})")
-        prefix = "" if len(bodies) == 1 and "cl" in columns else f"{noise_from}_"
-        tw, noise_cl = t[window], columns[prefix + "cl"][window]
         for r in rows:
             tone = r["rms_peak"] * np.sqrt(2.0) * np.sin(2.0 * np.pi * tone_st / r["st_per_hz"] * tw)
             r["tone"] = {"st": tone_st, "noise_from": noise_from,
-                         "st_blocks": block_st(tw, tone + noise_cl, r["st_per_hz"], block_s)}
+                         "st_blocks": block_st(tw, tone + lifts[noise_from], r["st_per_hz"], block_s)}
     return rows
 
 

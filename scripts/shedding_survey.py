@@ -21,7 +21,7 @@ import numpy as np
 
 from taichi_sph.diagnostics import MAX_ST_RELATIVE_UNCERTAINTY, shedding
 from taichi_sph.scene import scene_from_dict
-from taichi_sph_apps.validation_io import force_columns
+from taichi_sph_apps.validation_io import body_columns, force_columns
 
 
 def _lifts(folder: Path) -> dict[str, np.ndarray] | None:
@@ -29,9 +29,7 @@ def _lifts(folder: Path) -> dict[str, np.ndarray] | None:
     columns = force_columns(folder)
     if columns is None or "time" not in columns:
         return None
-    lifts = {name[: -len("_cl")] if name != "cl" else "body": col for name, col in columns.items()
-             if name == "cl" or name.endswith("_cl")}
-    return {"time": columns["time"], **lifts}
+    return {"time": columns["time"], **body_columns(columns, "cl")}
 
 
 def survey_run(folder: Path) -> list[dict]:

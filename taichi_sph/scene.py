@@ -241,6 +241,12 @@ class _SceneQuantities:
         return self.inflow.profile != "none" and not self.domain.periodic_x
 
     @property
+    def acting_start_parts(self) -> tuple[str, ...]:
+        """The parts of the start-up whose length acts on the run ("damping", "ramp"): the ramp
+        only where an inflow ramps."""
+        return ("damping", "ramp") if self.has_inflow else ("damping",)
+
+    @property
     def dt_cfl(self) -> float:
         """Acoustic (CFL) limit of the scheme (:attr:`taichi_sph.schemes.SchemeSpec.cfl_factor`):
         the paper's h / (2 c0); for the accurate scheme 0.5 h / c0, twice the 0.25 h / c0 of Morris,

@@ -275,7 +275,7 @@ def test_a_ramp_without_an_inflow_is_not_compared():
     def run(dp, has_inflow):
         return {"path": f"D{dp}", "scene": {"dp": dp}, "dt": dp, "step_in_cfl": 0.5, "today_dt": dp,
                 "start_steps": {"start.damping_steps": 0, "start.ramp_steps": 40}, "dp": dp,
-                "has_inflow": has_inflow}
+                "start_parts": ("damping", "ramp") if has_inflow else ("damping",)}
     check_one_scene([run(0.04, False), run(0.02, False)])
     with pytest.raises(ValueError, match="start.ramp_steps is .* s: not one scene"):
         check_one_scene([run(0.04, True), run(0.02, True)])
