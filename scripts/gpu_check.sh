@@ -6,10 +6,10 @@
 #   4. the confined benchmark 2D-2 (Schafer & Turek) at D/dp 40 with c0 = 20 U from rest (issue 13
 #      item 6: on the CPU, continued at 20 U from a 10 U run at t = 6 s, it gave +2.5 % over 8-10 s,
 #      against +3.3 % at 10 U; this run from rest checks the switch at D/dp 40), checkpointed;
-#   5. the finer rungs the 2-core CPU cannot afford (the spinning cylinder at alpha = 0.5 and
-#      D/dp 20; the Re 100 ladder at D/dp 50), checkpointed every 60 s, for whatever time is left
-#      (resume with: taichi-sph run --resume DIR --arch cuda). The unbounded cylinder at D/dp
-#      12.5, once this section, and the D/dp 25 and 35 ladder rungs have run on the CPU.
+#   5. the finer rungs the 2-core CPU cannot afford (the Re 40 and Re 100 ladders at D/dp 50),
+#      checkpointed every 60 s, for whatever time is left (resume with: taichi-sph run --resume DIR
+#      --arch cuda). The unbounded cylinder at D/dp 12.5, once this section, and the D/dp 25 and 35
+#      ladder rungs have run on the CPU.
 # Results go to ${OUT:-gpu_results}/ (JSON, logs, the run folder); commit them with the card named
 # (nvidia-smi -L is saved there). Run from the repository root:  bash scripts/gpu_check.sh
 # The GPU machine may have no network: taichi must already be importable there (a carried
@@ -54,13 +54,14 @@ fi
 echo "exit $? (124: stopped by the budget with a checkpoint; resume with --resume $run)" >> "$out/schafer_turek_2d2_D40_c20.log"
 tail -n 4 "$out/schafer_turek_2d2_D40_c20.log"
 echo "== 5. the finer rungs the CPU cannot afford, checkpointed, for whatever time is left"
-# (a) issue 14: the spinning cylinder at alpha = 0.5 and D/dp 20 (C_D -5.6 % at D/dp 10, +4.2 % at
-#     15; mean C_L -1.3 %, -8.8 %: the rungs cross the reference), about 1.3e10 particle-steps;
-# (b) issue 13 item 3: the Re 100 ladder's scene at D/dp 50 (the rungs 17.7, 25, 35 ran on the CPU),
-#     about 6e10 particle-steps. Each with its start in seconds (start.damping_time/ramp_time);
+# (a) issue 13 item 3: the Re 40 ladder's scene at D/dp 50 (over 17.7, 25, 35 on the CPU its C_D
+#     converges at order 0.64 only, the extrapolation -2.3 %: a fourth rung decides it);
+# (b) the same at Re 100 (the rungs 17.7, 25, 35 ran on the CPU: order 1.58, finest +1.5 %).
+#     Each about 6e10 particle-steps, with its start in seconds (start.damping_time/ramp_time);
 #     resume a stopped one with: taichi-sph run --resume DIR --arch cuda
+#     (the spinning cylinder at alpha = 0.5, D/dp 20, that stood here ran on the CPU, 2026-12-24)
 finer_runs=(
-  "rotating_a0.5_D20|assets/scenes/rotating_cylinder_re100.toml --set body.spin=0.5 --set dp=0.0125 --set t_end=60 --set output.average_window=30"
+  "ladder_re40_D50| --set scheme=accurate --set sph.courant=0.5 --set re=40 --set dp=0.005 --set domain.side_walls=free_slip --set start.damping_time=1.5 --set start.ramp_time=6 --set t_end=22 --set output.average_window=10"
   "ladder_re100_D50| --set scheme=accurate --set re=100 --set dp=0.005 --set domain.side_walls=free_slip --set start.damping_time=1.5 --set start.ramp_time=6 --set t_end=45 --set output.average_window=15"
 )
 for entry in "${finer_runs[@]}"; do
