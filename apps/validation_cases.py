@@ -256,7 +256,8 @@ def _run_on_its_own_if_long(case: Case) -> Case:
 def body_cases() -> list[Case]:
     """The bodies' validation scenes (docs/bodies.md), at their shipped resolution: the rotating
     cylinder at three spin ratios, the heaving cylinder near lock-in, the tandem pair and the
-    square in a channel; and the two that miss the C_D target there one rung finer."""
+    square in a channel; and the two that miss the C_D target there one rung finer (alpha = 0.5
+    two rungs finer)."""
     rotating = str(SCENES / "rotating_cylinder_re100.toml")
     # at alpha = 0.5 the shedding still grows at t = 25 s (docs/bodies.md, the 2.5 s block table),
     # so that case runs to 60 s and averages over the last 30 s, after its shedding has saturated
@@ -284,10 +285,14 @@ def body_cases() -> list[Case]:
     finer = [Case("body_rotating_a0.5_D15", "bodies", rotating, {"body.spin": 0.5, **longer[0.5], **fine},
                   {"kind": "rotating", "spin": 0.5, "re": 100}),
              Case("body_square_D15", "bodies", str(SCENES / "square_cylinder_channel.toml"),
-                  {**fine, "t_end": 60.0, "output.average_window": 30.0}, {"kind": "square"})]
+                  {**fine, "t_end": 60.0, "output.average_window": 30.0}, {"kind": "square"}),
+             # alpha = 0.5's mean lift missed at D/dp 15 (-8.8 %, from -1.3 % at 10): one rung more
+             Case("body_rotating_a0.5_D20", "bodies", rotating,
+                  {"body.spin": 0.5, **longer[0.5], "dp": 0.25 / 20},
+                  {"kind": "rotating", "spin": 0.5, "re": 100})]
     finer = [_run_on_its_own_if_long(case) for case in finer]
-    # each finer case right after its shipped one, so that the report's rows pair them
-    return [c for base in cases for c in [base] + [f for f in finer if f.name == f"{base.name}_D15"]]
+    # each finer case right after its shipped one, coarse to fine, so that the report's rows pair them
+    return [c for base in cases for c in [base] + [f for f in finer if f.name.startswith(f"{base.name}_D")]]
 
 
 def _canonical(obj) -> str:
