@@ -36,16 +36,19 @@ SHELLS = 4            # shells of D/8 from the surface, out to about 1.5 diffusi
 SHELL = DIAMETER / 8
 
 
-def spin_up(d_over_dp: float, spin: float, seconds: float) -> dict:
-    """One run of the spin-up box at D/dp = ``d_over_dp``: the shells' lags and the angular-momentum
-    ratio after ``seconds``."""
+def box_scene(d_over_dp: float, spin: float):
+    """The spin-up box at D/dp = ``d_over_dp`` (the scene's own checks apply: SceneError)."""
     from taichi_sph.scene import load_scene
+    return load_scene(None, {**BOX, "dp": repr(DIAMETER / d_over_dp), "body.spin": repr(spin)})
+
+
+def spin_up(scene, spin: float, seconds: float) -> dict:
+    """One run of the spin-up box ``scene`` (:func:`box_scene`): the shells' lags and the
+    angular-momentum ratio after ``seconds``."""
     from taichi_sph.simulation import Simulation
     from taichi_sph.state import FLUID
     from taichi_sph_apps.analytic import spin_up_profile
 
-    dp = DIAMETER / d_over_dp
-    scene = load_scene(None, {**BOX, "dp": repr(dp), "body.spin": repr(spin)})
     sim = Simulation(scene)
     steps = int(round(seconds / sim.dt))
     start = time.perf_counter()
@@ -59,20 +62,23 @@ def spin_up(d_over_dp: float, spin: float, seconds: float) -> dict:
     radius, nu = DIAMETER / 2, scene.viscosity
     surface_speed = 2.0 * scene.u_ref * spin / DIAMETER * radius   # omega R, omega = 2 alpha U / D
     v_theta = (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]) / r
-    exact_v = spin_up_profile(r, radius, surface_speed, nu, sim.time)
+    # one solve of the exact profile, read at the particles and on the grid of the momentum integral
+    # (the annulus R .. the box's inscribed circle, 0.5 m, beyond which the exact swirl is below 1e-6
+    # of the surface speed at these times)
+    grid = np.linspace(radius, 0.5, 4001)
+    exact = spin_up_profile(np.concatenate([r, grid]), radius, surface_speed, nu, sim.time)
+    exact_v, exact_grid = exact[: len(r)], exact[len(r):]
     lags = []
     for k in range(SHELLS):
         shell = (r >= radius + k * SHELL) & (r < radius + (k + 1) * SHELL)
         lags.append(float((np.average(exact_v[shell], weights=r[shell])
                            - np.average(v_theta[shell], weights=r[shell])) / surface_speed))
-    # angular momentum: SPH over the fluid particles; exact over the annulus R .. the box's inscribed
-    # circle (0.5 m), beyond which the exact swirl is below 1e-6 of the surface speed at these times
-    rho0 = scene.fluid.rho0
-    sph_l = float(scene.particle_mass * np.sum(x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]))
-    grid = np.linspace(radius, 0.5, 4001)
-    integrand = 2.0 * math.pi * grid**2 * spin_up_profile(grid, radius, surface_speed, nu, sim.time)
-    exact_l = float(rho0 * np.sum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(grid)))   # trapezoids
-    return {"d_over_dp": d_over_dp, "dp": dp, "particles": int(sim.particle_count), "steps": steps,
+    # angular momentum: SPH over the fluid particles (m r v_theta), exact over the annulus
+    sph_l = float(scene.particle_mass * np.sum(r * v_theta))
+    integrand = 2.0 * math.pi * grid**2 * exact_grid
+    exact_l = float(scene.fluid.rho0 * np.sum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(grid)))
+    return {"d_over_dp": scene.l_ref / scene.dp, "dp": scene.dp, "particles": int(sim.particle_count),
+            "steps": steps,
             "time_s": float(sim.time), "wall_s": wall, "shell_lag": lags,
             "angular_momentum_ratio": sph_l / exact_l}
 
@@ -112,14 +118,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--arch", default="cpu")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
-    for n in args.d_over_dp:
-        if n < 4 or abs(1.0 / (DIAMETER / n) - round(1.0 / (DIAMETER / n))) > 1e-6:
-            print(f"spin_up_study: D/dp {n:g} must be at least 4 and divide the 1 m box "
-                  f"(D = {DIAMETER} m)", file=sys.stderr)
+    from taichi_sph.scene import SceneError
+    scenes = []
+    for n in sorted(args.d_over_dp):
+        try:
+            scenes.append(box_scene(n, args.spin))
+        except SceneError as exc:
+            print(f"spin_up_study: D/dp {n:g}: {exc}", file=sys.stderr)
+            return 2
+        if abs(5.0 * n - round(5.0 * n)) > 1e-6:   # the 1 m box is 5 D wide
+            print(f"spin_up_study: D/dp {n:g} must divide the 1 m box (D = {DIAMETER} m): "
+                  f"{5.0 * n:g} spacings across it", file=sys.stderr)
             return 2
     from taichi_sph.runtime import init_taichi
     init_taichi(args.arch)
-    rows = [spin_up(n, args.spin, args.time) for n in sorted(args.d_over_dp)]
+    rows = [spin_up(scene, args.spin, args.time) for scene in scenes]
     print(markdown(rows, args.spin, args.time), end="")
     if args.json:
         with open(args.json, "w") as out:

@@ -823,15 +823,16 @@ def test_gpu_check_finer_rungs_are_their_ladders_one_rung_finer():
 
 def test_spin_up_study_orders_and_refuses_a_spacing_that_does_not_fit(capsys):
     """The spin-up study's observed order: a deficit that falls by 4 when dp halves is second
-    order, one that changes sign has none; a D/dp that does not divide the 1 m box, or below 4, is
-    refused with exit 2 before Taichi starts."""
+    order, one that changes sign has none; a D/dp that does not divide the 1 m box, or below 4 (the
+    scene's own check), is refused with exit 2 before Taichi starts."""
     study = _script("spin_up_study")
     assert study.order(0.04, 0.01, 2.0) == pytest.approx(2.0)
     assert study.order(0.04, 0.02, 2.0) == pytest.approx(1.0)
     assert study.order(0.04, -0.01, 2.0) is None
     assert study.main(["--d-over-dp", "7.3"]) == 2   # dp = D / 7.3 leaves 36.5 spacings in the box
-    assert study.main(["--d-over-dp", "2"]) == 2
-    assert "must be at least 4" in capsys.readouterr().err
+    assert "must divide the 1 m box" in capsys.readouterr().err
+    assert study.main(["--d-over-dp", "2"]) == 2     # the scene's own check: D/dp at least 4
+    assert "need >= 4" in capsys.readouterr().err
     rows = [{"d_over_dp": d, "particles": 1, "steps": 1, "wall_s": 0.0, "shell_lag": [0.0] * study.SHELLS,
              "angular_momentum_ratio": 1.0 - deficit} for d, deficit in ((8, 0.04), (16, 0.02))]
     assert "observed order 1.00" in study.markdown(rows, 0.5, 0.5)
