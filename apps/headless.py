@@ -423,8 +423,16 @@ def _body_lines(summary: dict, num) -> list[str]:
     width = max(len(b["name"]) for b in bodies)
     return [f"{b['name']:<{max(11, width + 1)}}C_D {num(b['cd'])}{_plus_minus(b.get('cd_uncertainty'))} "
             f"(pressure {num(b['cd_pressure'])}, viscous {num(b['cd_viscous'])}), "
-            f"C_L mean {num(b['cl_mean'])}, amplitude {num(b['cl_amplitude'])}, St {num(b['st'])}"
+            f"C_L mean {num(b['cl_mean'])}{_lift_split(b, num)}, amplitude {num(b['cl_amplitude'])}, "
+            f"St {num(b['st'])}"
             for b in bodies]
+
+
+def _lift_split(summary: dict, num) -> str:
+    """" (pressure -1.0500, viscous -0.1200)": the mean lift's split, where the history had it."""
+    if summary.get("cl_pressure") is None or summary.get("cl_viscous") is None:
+        return ""
+    return f" (pressure {num(summary['cl_pressure'])}, viscous {num(summary['cl_viscous'])})"
 
 
 def _plus_minus(uncertainty) -> str:
@@ -502,7 +510,8 @@ def format_report(summary: dict) -> str:
         f"..{num(summary['average_to_s'], '{:.2f}')} s)",
         *_background_line(summary, num),
         *_drift_line(summary),
-        f"C_L         mean {num(summary['cl_mean'])}, rms {num(summary['cl_rms'])}, "
+        f"C_L         mean {num(summary['cl_mean'])}{_lift_split(summary, num)}, "
+        f"rms {num(summary['cl_rms'])}, "
         f"amplitude {num(summary['cl_amplitude'])}"
         + (f" ({num(summary['cl_amplitude_band'])} in the shedding band St 0.05-0.5)"
            if summary.get("cl_amplitude_band") is not None else ""),

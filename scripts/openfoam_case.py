@@ -250,7 +250,7 @@ def binned_integral(edges: np.ndarray, values: np.ndarray, bin_edges: np.ndarray
 
 
 def load_forces(case: Path, function: str = "forces") -> dict:
-    """time, F_x, F_y, and F_x's pressure and viscous parts, from every restart's force.dat of
+    """time, F_x, F_y, and their pressure and viscous parts, from every restart's force.dat of
     the `forces` function object named ``function``."""
     rows = []
     for path in sorted((case / "postProcessing" / function).glob("*/force*.dat"),
@@ -260,17 +260,18 @@ def load_forces(case: Path, function: str = "forces") -> dict:
                 continue
             nums = [float(x) for x in re.findall(r"[-+0-9.eE]+", line)]
             # time (total x y z) (pressure x y z) (viscous x y z)
-            rows.append([nums[0], nums[1], nums[2], nums[4], nums[7]])
+            rows.append([nums[0], nums[1], nums[2], nums[4], nums[7], nums[5], nums[8]])
     if not rows:
         raise ValueError(f"no force history in {case / 'postProcessing' / function}")
     a = np.array(rows)
     _, keep = np.unique(a[:, 0], return_index=True)   # a restart repeats its first time
     a = a[keep]
-    return {"t": a[:, 0], "fx": a[:, 1], "fy": a[:, 2], "fx_p": a[:, 3], "fx_v": a[:, 4]}
+    return {"t": a[:, 0], "fx": a[:, 1], "fy": a[:, 2], "fx_p": a[:, 3], "fx_v": a[:, 4],
+            "fy_p": a[:, 5], "fy_v": a[:, 6]}
 
 
 def period_coefficients(forces: dict, start: float, force_scale: float, time_scale: float) -> dict:
-    """Mean C_D (and its pressure and viscous parts), mean C_L, the C_L amplitude (half peak to
+    """Mean C_D and mean C_L (each with its pressure and viscous parts), the C_L amplitude (half peak to
     peak) and St, over the whole lift periods after ``start``; C = force_scale F, St =
     time_scale / period (force_scale = 1 / (1/2 rho U^2 D depth), time_scale = D / U). The periods
     run between the lift's interpolated up-crossings of its mean; St's halves are the first and
@@ -296,8 +297,17 @@ def period_coefficients(forces: dict, start: float, force_scale: float, time_sca
     return {"cd": force_scale * mean(forces["fx"]), "cd_pressure": force_scale * mean(forces["fx_p"]),
             "cd_viscous": force_scale * mean(forces["fx_v"]),
             "cl_amplitude": 0.5 * float(np.max(cl[w]) - np.min(cl[w])), "cl_mean": mean(cl),
+            **_lift_parts(forces, force_scale, mean),
             "st": float(time_scale / np.mean(periods)), "st_halves": [float(st_first), float(st_second)],
             "periods": int(len(periods)), "window": [float(tc[0]), float(tc[-1])]}
+
+
+def _lift_parts(forces: dict, force_scale: float, mean) -> dict:
+    """The mean C_L's pressure and viscous parts, where the force history has them."""
+    if "fy_p" not in forces:
+        return {}
+    return {"cl_pressure": force_scale * mean(forces["fy_p"]),
+            "cl_viscous": force_scale * mean(forces["fy_v"])}
 
 
 def steady_coefficients(forces: dict, start: float, force_scale: float) -> dict:
@@ -313,6 +323,7 @@ def steady_coefficients(forces: dict, start: float, force_scale: float) -> dict:
 
     return {"cd": force_scale * mean(forces["fx"]), "cd_pressure": force_scale * mean(forces["fx_p"]),
             "cd_viscous": force_scale * mean(forces["fx_v"]), "cl_mean": force_scale * mean(forces["fy"]),
+            **_lift_parts(forces, force_scale, mean),
             "cl_amplitude": 0.5 * force_scale * float(np.ptp(forces["fy"][w])),
             "window": [float(t[w][0]), float(t[w][-1])]}
 

@@ -27,9 +27,9 @@ cells around the circle; the rest of the channel in rectangular blocks, graded a
 boxes. Every level keeps the base mesh's (N = 96) expansion ratios and scales every cell count
 by N / 96, so the levels refine one another by the ratio of their N (Richardson over three).
 
-`summarise` gives, per case and per body, mean C_D (pressure and viscous parts), mean C_L, the
-C_L amplitude and St (from that body's lift over whole periods after --from; the mean
-alone when its lift does not oscillate), all on U and D as taichi-sph reports them, and the
+`summarise` gives, per case and per body, mean C_D and mean C_L (each with its pressure and
+viscous parts), the C_L amplitude and St (from that body's lift over whole periods after --from;
+the mean alone when its lift does not oscillate), all on U and D as taichi-sph reports them, and the
 Richardson extrapolation and observed order over the three finest levels.
 
 `run --wall-shear-from T` also averages the wall shear stress on every cylinder from t = T;
@@ -462,21 +462,21 @@ def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> 
     extrapolated: dict[str, dict] = {}
     for name in rows[0]["bodies"]:
         print(f"**{name}**\n")
-        print("| cells around | window (s) | periods | C_D | pressure | viscous | mean C_L | C_L amplitude "
-              "| St |")
-        print("|---|---|---|---|---|---|---|---|---|")
+        print("| cells around | window (s) | periods | C_D | pressure | viscous | mean C_L | pressure "
+              "| viscous | C_L amplitude | St |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rows:
             c = r["bodies"][name]
             st = "–" if c.get("st") is None else f"{c['st']:.4f}"
             print(f"| {r['cells_around']} | {c['window'][0]:.2f}-{c['window'][1]:.2f} | "
                   f"{c.get('periods', '–')} | "
                   f"{c['cd']:.4f} | {c['cd_pressure']:.4f} | {c['cd_viscous']:.4f} | {c['cl_mean']:.4f} | "
-                  f"{c['cl_amplitude']:.4f} | {st} |")
+                  f"{c['cl_pressure']:.4f} | {c['cl_viscous']:.4f} | {c['cl_amplitude']:.4f} | {st} |")
         print()
         if len(rows) >= 3:
             finest = rows[-3:]
             n = [r["cells_around"] for r in finest]
-            keys = ("cd", "cd_pressure", "cl_mean", "st", "cl_amplitude")
+            keys = ("cd", "cd_pressure", "cl_mean", "cl_pressure", "st", "cl_amplitude")
             per_level = {k: [r["bodies"][name].get(k) for r in finest] for k in keys}
             extrapolated[name] = richardson_levels(per_level, n, "cells around")
             print()

@@ -16,6 +16,7 @@ def coefficients(history: dict, rho0: float, u_ref: float, l_ref: float) -> dict
     zero = np.zeros_like(history["fx"])
     return {"time": history["time"], "cd": history["fx"] / q, "cl": history["fy"] / q,
             "cd_pressure": history["fx_pressure"] / q, "cd_viscous": history["fx_viscous"] / q,
+            "cl_pressure": history["fy_pressure"] / q, "cl_viscous": history["fy_viscous"] / q,
             "cd_background": history.get("fx_background", zero) / q,
             "cl_background": history.get("fy_background", zero) / q}
 
@@ -208,7 +209,8 @@ def vortex_lift(cl: np.ndarray, heave_acceleration: np.ndarray, diameter: float,
 
 
 SUMMARY_KEYS = ("cd", "cd_uncertainty", "cd_drift", "cd_pressure", "cd_viscous", "cd_background",
-                "cl_background", "cl_background_rms", "cl_mean", "cl_rms", "cl_amplitude",
+                "cl_background", "cl_background_rms", "cl_mean", "cl_pressure", "cl_viscous", "cl_rms",
+                "cl_amplitude",
                 "cl_amplitude_band",
                 "st", "st_uncertainty", "shedding_snr", "shedding_frequency_hz", "st_source",
                 "no_shedding", "average_from_s", "average_to_s")
@@ -311,6 +313,10 @@ def summarise_forces(coeffs: dict, window: float, l_ref: float, u_ref: float, cl
         # pressure on a closed body), so its mean and the rms of its lift measure a discretisation error
         **_background_share(coeffs, sel),
         "cl_mean": float(np.mean(cl)),
+        # the mean lift's split, as the drag's: the pressure on the body and its wall shear (a
+        # spinning cylinder's Magnus lift has both)
+        **{key: float(np.mean(coeffs[key][sel])) if key in coeffs else None
+           for key in ("cl_pressure", "cl_viscous")},
         "cl_rms": float(np.sqrt(np.mean((cl - np.mean(cl)) ** 2))),
         "cl_amplitude": smoothed_amplitude(t[sel], cl, l_ref, u_ref),
         "cl_amplitude_band": band_amplitude(t[sel], cl, l_ref, u_ref),

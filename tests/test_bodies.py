@@ -60,6 +60,9 @@ def test_summary_csv_and_report_list_every_body(tmp_path):
     with np.load(tmp_path / "final_state.npz") as final:   # whose each body particle is, for a restart
         assert set(final["body_id"][final["kind"] == BODY]) == {0, 1}
     assert summary["bodies"][0]["cd"] == pytest.approx(summary["cd"])
+    for b in summary["bodies"]:   # the mean lift's split (pressure, wall shear) adds up to it, as the drag's
+        assert b["cl_pressure"] + b["cl_viscous"] == pytest.approx(b["cl_mean"], abs=1e-6 * abs(b["cd"]))
+        assert b["cd_pressure"] + b["cd_viscous"] == pytest.approx(b["cd"], rel=1e-6)
     header = (tmp_path / "forces.csv").read_text().splitlines()[0].split(",")
     assert header == ["time", "front_fx", "front_fy", "front_cd", "front_cl", "rear_fx", "rear_fy", "rear_cd",
                       "rear_cl"]
@@ -67,7 +70,8 @@ def test_summary_csv_and_report_list_every_body(tmp_path):
     assert all(math.isfinite(b["cd_background"]) for b in summary["bodies"])
     report = format_report(summary)
     assert ("background-pressure share" in report) == (summary["cd_background"] != 0.0)
-    assert any(line.startswith("front ") for line in report.splitlines())
+    assert any(line.startswith("front ") and "C_L mean" in line and "(pressure" in line.split("C_L mean")[1]
+               for line in report.splitlines())
     assert any(line.startswith("rear ") for line in report.splitlines())
 
 

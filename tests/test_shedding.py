@@ -90,6 +90,7 @@ def test_the_summary_says_why_its_wake_does_not_shed_and_the_report_prints_it():
               "cd_viscous": np.full_like(t, 1.0)}
     out = summarise_forces(coeffs, 10.0, D, U)
     assert set(out) == set(SUMMARY_KEYS)
+    assert out["cl_pressure"] is None and out["cl_viscous"] is None   # a history without the lift's split
     assert out["st"] is None and out["no_shedding"].startswith("no shedding peak")
 
 

@@ -170,14 +170,15 @@ def _write_force_dat(folder: Path, t, fx, fy, pressure_share: float = 0.8) -> No
 
 
 def test_the_openfoam_square_channel_coefficients_come_from_whole_lift_periods(tmp_path):
-    """coefficients(): a force history with F_x = 0.7 + 0.01 sin(2 w t) and F_y = 0.3 sin(w t) at
-    St 0.14 (D = U = rho = 1) gives C_D 1.4, C_L amplitude 0.6 and St 0.14, from the periods
+    """coefficients(): a force history with F_x = 0.7 + 0.01 sin(2 w t) and F_y = 0.1 + 0.3 sin(w t)
+    at St 0.14 (D = U = rho = 1) gives C_D 1.4, mean C_L 0.2, C_L amplitude 0.6 and St 0.14, each
+    mean with its pressure and viscous parts, from the periods
     after --from; the force.dat of a restart is joined on and its repeated first time dropped."""
     of = _script("openfoam_square_channel")
     w = 2 * np.pi * 0.14
     for start, (t0, t1) in {"0": (0.0, 60.0), "60": (60.0, 120.0)}.items():
         t = np.arange(t0, t1 + 1e-9, 0.01)
-        fx, fy = 0.7 + 0.01 * np.sin(2 * w * t), 0.3 * np.sin(w * t + 0.3)
+        fx, fy = 0.7 + 0.01 * np.sin(2 * w * t), 0.1 + 0.3 * np.sin(w * t + 0.3)
         _write_force_dat(tmp_path / "postProcessing" / "forces" / start, t, fx, fy)
     (tmp_path / "case.json").write_text(json.dumps({"cells_per_side": 20, "re": 100.0, "t_end": 120.0}))
     c = of.coefficients(tmp_path, start=30.0)
@@ -185,6 +186,9 @@ def test_the_openfoam_square_channel_coefficients_come_from_whole_lift_periods(t
     assert c["cd_pressure"] == pytest.approx(0.8 * 1.4, rel=1e-3)
     assert c["cd_viscous"] == pytest.approx(0.2 * 1.4, rel=1e-3)
     assert c["cl_amplitude"] == pytest.approx(0.6, rel=1e-3)
+    assert c["cl_mean"] == pytest.approx(0.2, abs=1e-3)
+    assert c["cl_pressure"] == pytest.approx(0.16, abs=1e-3)
+    assert c["cl_viscous"] == pytest.approx(0.04, abs=1e-3)
     assert c["st"] == pytest.approx(0.14, rel=1e-4)
     assert c["window"][0] >= 30.0 and c["periods"] >= 10
     assert "three lift periods after t = 119" in of.coefficients(tmp_path, start=119.0)["status"]
