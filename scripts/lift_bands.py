@@ -9,7 +9,10 @@ of the first to the second (how far the shedding peak stands above the band's br
 which is what scatters the St of short windows); and the mean C_D of consecutive blocks of
 ``--block`` seconds (a wake that switches between two states shows two levels), and the St of
 each block, by the run's own shedding detection (:func:`taichi_sph.diagnostics.shedding`, its
-limit on the St's relative uncertainty lifted, so that a block says where its peak is).
+limit on the St's relative uncertainty lifted, so that a block says where its peak is), and the
+amplitude in each block of the lift's harmonic at the peak band's centre (:func:`peak_amplitude_blocks`): a
+self-sustained shedding holds its amplitude, while a stable wake's mode, rung by the start-up or
+forced by the particle noise, decays from the start-up's to the noise's level.
 
 ``--tone-st ST --noise-from BODY``: the same block St of a steady tone at ST with each body's rms
 in the peak band, plus BODY's own lift as the noise. Where those blocks stay at ST while the
@@ -63,6 +66,24 @@ def block_st(t: np.ndarray, cl: np.ndarray, st_per_hz: float, block_s: float) ->
             for b in blocks(t, block_s)]
 
 
+def peak_amplitude_blocks(t: np.ndarray, cl: np.ndarray, st_per_hz: float, st: float,
+                          block_s: float) -> list[float]:
+    """The amplitude of the lift's harmonic at ``st`` in each block of ``block_s`` seconds: a
+    least-squares fit of a + b t + c cos(2 pi f t) + d sin(2 pi f t), f = st / st_per_hz, to the
+    block's lift, and sqrt(c^2 + d^2) (complex demodulation at the shedding frequency; Bloomfield
+    2000, Fourier Analysis of Time Series, ch. 7). A steady tone at ``st`` of amplitude A gives A
+    in every block of a period or more, a decaying one about its amplitude at the block's middle; a tone away
+    from ``st`` by more than 1 / block_s in frequency, or broadband noise, adds little."""
+    w = 2.0 * np.pi * st / st_per_hz
+    out = []
+    for b in blocks(t, block_s):
+        tb = t[b] - t[b][0]
+        design = np.column_stack([np.ones_like(tb), tb, np.cos(w * tb), np.sin(w * tb)])
+        coef = np.linalg.lstsq(design, cl[b], rcond=None)[0]
+        out.append(float(np.hypot(coef[2], coef[3])))
+    return out
+
+
 def body_row(name: str, t: np.ndarray, cl: np.ndarray, cd: np.ndarray, st_per_hz: float,
              peak: tuple[float, float], block_s: float) -> dict:
     lo, hi = SHEDDING_BAND
@@ -74,7 +95,10 @@ def body_row(name: str, t: np.ndarray, cl: np.ndarray, cd: np.ndarray, st_per_hz
             "rms_above_band": noise, "peak_over_rest": at_peak / rest if rest > 0 else None,
             "cd_mean": float(cd.mean()), "cd_block_s": block_s,
             "cd_blocks": [float(cd[b].mean()) for b in blocks(t, block_s)],
-            "st_blocks": block_st(t, cl, st_per_hz, block_s), "st_per_hz": st_per_hz}
+            "st_blocks": block_st(t, cl, st_per_hz, block_s),
+            "peak_amplitude_blocks": peak_amplitude_blocks(t, cl, st_per_hz, 0.5 * (peak_lo + peak_hi),
+                                                           block_s),
+            "st_per_hz": st_per_hz}
 
 
 def analyse(folder: Path, start: float | None, end: float | None, peak: tuple[float, float] | None,
@@ -122,14 +146,15 @@ def markdown(folder: Path, rows: list[dict]) -> str:
 
     out = [f"Lift bands of {folder} (rms of the detrended C_L; St = f D / U)", "",
            "| body | peak band St | rms in the peak | rms in the rest of St 0.05-0.5 | peak / rest | "
-           "rms above St 0.5 | mean C_D | block means of C_D | block St |", "|---" * 9 + "|"]
+           "rms above St 0.5 | mean C_D | block means of C_D | block St | block amplitude at the peak |",
+           "|---" * 10 + "|"]
     for r in rows:
         blocks = ", ".join(f"{v:.4g}" for v in r["cd_blocks"])
         ratio = f"{r['peak_over_rest']:.2f}" if r["peak_over_rest"] is not None else "–"
         band = f"{r['peak_band'][0]:.3g}-{r['peak_band'][1]:.3g}"
         out.append(f"| {r['body']} | {band} | {r['rms_peak']:.4f} | {r['rms_rest_of_band']:.4f} | {ratio} | "
                    f"{r['rms_above_band']:.4f} | {r['cd_mean']:.4f} | {r['cd_block_s']:g} s: {blocks} | "
-                   f"{sts(r['st_blocks'])} |")
+                   f"{sts(r['st_blocks'])} | {', '.join(f'{v:.3f}' for v in r['peak_amplitude_blocks'])} |")
     for r in rows:
         if "tone" in r:
             tone = r["tone"]

@@ -781,7 +781,26 @@ def test_lift_bands_splits_a_pair_s_lift_into_its_peak_the_band_and_the_noise(tm
     assert tool.main([str(folder)]) == 2
     assert "upstream has no St" in capsys.readouterr().err
     assert tool.main([str(folder), "--peak", "0.10,0.14"]) == 0
-    assert "| downstream | 0.1-0.14 |" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "| downstream | 0.1-0.14 |" in out and "block amplitude at the peak" in out
+
+
+def test_lift_bands_tells_a_steady_shedding_from_a_decaying_mode_by_its_peak_amplitude():
+    """peak_amplitude_blocks: a steady tone of 0.1 at St 0.12, under a tone at St 0.3 and noise,
+    gives 0.1 in every 4 s block; a mode rung to 0.3 and decaying at an e-folding time of 3 s
+    gives about 0.3 e^(-t/3) at each block's middle, falling block by block to the noise's level."""
+    tool = _script("lift_bands")
+    t = np.arange(0.0, 24.0, 0.002)
+    hz = 1.0 / 0.25
+    rng = np.random.default_rng(3)
+    rest = 0.04 * np.sin(2 * np.pi * 0.3 * hz * t) + 0.02 * rng.standard_normal(len(t))
+    steady = 0.1 * np.sin(2 * np.pi * 0.12 * hz * t + 0.7) + rest
+    assert tool.peak_amplitude_blocks(t, steady, 0.25, 0.12, 4.0) == pytest.approx([0.1] * 6, rel=0.05)
+    decaying = 0.3 * np.exp(-t / 3.0) * np.sin(2 * np.pi * 0.12 * hz * t) + rest
+    blocks = tool.peak_amplitude_blocks(t, decaying, 0.25, 0.12, 4.0)
+    assert blocks[:2] == pytest.approx([0.3 * np.exp(-2.0 / 3.0), 0.3 * np.exp(-6.0 / 3.0)], rel=0.1)
+    assert all(a > b for a, b in zip(blocks[:3], blocks[1:4]))
+    assert max(blocks[4:]) < 0.01    # down to the noise's share at the peak
 
 
 def _gpu_check_finer_runs() -> dict[str, list[str]]:
