@@ -26,7 +26,8 @@ compressible code's pressure carries a level of its own (its background pressure
 the inflow and outflow settle at), so the profile is compared with another code's after both are
 referred to their own front stagnation pressure (:func:`referenced_profile`); for a circle,
 :func:`quarter_pressure_drag` then integrates each quarter's share of the pressure drag from it,
-which a constant pressure level does not move (the per-side force sums above do move with it).
+which a constant pressure level does not move (the per-side force sums above do move with it),
+and :func:`quarter_pressure_lift` each quarter's share of the pressure lift.
 """
 from __future__ import annotations
 
@@ -69,9 +70,23 @@ def quarter_pressure_drag(cp: np.ndarray) -> dict:
     """Each quarter's share of a circle's pressure C_D from its C_p profile (5-degree bins):
     C_D,p = -(1/2) integral of C_p cos(theta) d theta (the force -p n R d theta on U^2 D / 2),
     bin by bin; the quarters' sum is the pressure C_D, which a constant in C_p leaves alone."""
+    return _quarter_pressure_force(cp, lift=False)
+
+
+def quarter_pressure_lift(cp: np.ndarray) -> dict:
+    """The same for the pressure C_L: -(1/2) integral of C_p sin(theta) d theta per quarter (on
+    a spinning cylinder, where along the surface its Magnus lift comes from); a constant in C_p
+    moves the top and bottom quarters by -+ sqrt(2)/2 of it and leaves their sum alone."""
+    return _quarter_pressure_force(cp, lift=True)
+
+
+def _quarter_pressure_force(cp: np.ndarray, lift: bool) -> dict:
     angle = bin_centres_deg()
     centres, step = np.radians(angle), np.radians(ANGLE_BIN_DEG)
-    share = -0.5 * cp * (np.sin(centres + 0.5 * step) - np.sin(centres - 0.5 * step))
+    lo, hi = centres - 0.5 * step, centres + 0.5 * step
+    # the exact integral of cos (drag) or sin (lift) over each bin, C_p constant in it
+    weight = (np.cos(lo) - np.cos(hi)) if lift else (np.sin(hi) - np.sin(lo))
+    share = -0.5 * cp * weight
     out = {}
     for side, (lo, hi) in QUARTER_DEG.items():
         on = ((angle - lo) % 360.0) < (hi - lo)
@@ -179,6 +194,7 @@ class FaceSums:
         if isinstance(self.shape, Circle):
             out["quarter_cd_pressure"] = quarter_pressure_drag(rel)
             out["quarter_cd_pressure_unreferred"] = quarter_pressure_drag(cp)
+            out["quarter_cl_pressure"] = quarter_pressure_lift(rel)
         return out
 
 
@@ -238,6 +254,9 @@ def main(argv=None) -> int:
     if "quarter_cd_pressure" in profile:
         q = profile["quarter_cd_pressure"]
         print("\nPressure C_D by quarter from the surface pressure referred to the front stagnation value: "
+              + ", ".join(f"{side} {q[side]:+.4f}" for side in SIDES) + f"; all {q['all']:+.4f}")
+        q = profile["quarter_cl_pressure"]
+        print("Pressure C_L by quarter from the same profile: "
               + ", ".join(f"{side} {q[side]:+.4f}" for side in SIDES) + f"; all {q['all']:+.4f}")
         level = profile["quarter_cd_pressure_unreferred"]
         print("\n| side | pair force sum | near-wall pressure (the run's level) | difference |\n"

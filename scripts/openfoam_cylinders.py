@@ -37,10 +37,12 @@ Richardson extrapolation and observed order over the three finest levels.
 bottom: the quarter around each axis, as scripts/body_face_forces.py assigns a circle's
 particles) and in --bins bins along each quarter (x for the top and bottom, y for the front and
 rear, over [-R, R]), to set beside body_face_forces.py's, and checks their sum against the
-forces function object's viscous drag. It also gives the time-mean surface pressure in
-body_face_forces.py's 5-degree bins (C_p on 1/2 U^2, and less its front stagnation value) and each
-quarter's share of the pressure drag from it, the comparison that a weakly compressible code's
-own pressure level does not spoil (see body_face_forces.py).
+forces function object's viscous drag; and each quarter's viscous lift (on a spinning cylinder
+the shear differs between the side moving with the stream and the side against it). It also gives
+the time-mean surface pressure in body_face_forces.py's 5-degree bins (C_p on 1/2 U^2, and less
+its front stagnation value) and each quarter's share of the pressure drag and of the pressure lift
+from it, the comparison that a weakly compressible code's own pressure level does not spoil (see
+body_face_forces.py).
 """
 from __future__ import annotations
 
@@ -55,7 +57,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from body_face_forces import (ANGLE_BIN_DEG, SIDES, bin_along, bin_centres_deg,  # noqa: E402
-                              quarter_pressure_drag, referenced_profile, side_of)
+                              quarter_pressure_drag, quarter_pressure_lift, referenced_profile, side_of)
 from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, binned_integral, centres,  # noqa: E402
                            control_dict,
                            face_edges, geometric_ratio, header, laminar_fluid, latest_wall_shear_mean,
@@ -351,7 +353,7 @@ def faces_by_angle(at: np.ndarray, centre: tuple[float, float]) -> tuple[np.ndar
 
 def quarter_drag(tau: np.ndarray, at: np.ndarray, centre: tuple[float, float], radius: float,
                  scale: float, bins: int) -> dict:
-    """One circle's time-mean viscous C_D per quarter and in ``bins`` bins along each, from the
+    """One circle's time-mean viscous C_D (and C_L) per quarter and C_D in ``bins`` bins along each, from the
     wall shear stress ``tau`` (OpenFOAM's, so the traction on the body is -tau) on faces centred
     at ``at``. The faces tile the circle from the O-grid blocks' corner at -135 degrees, each
     centre at its face's mid-angle, so the chord of face k is 2 R sin((e_(k+1) - e_k) / 2) between
@@ -359,6 +361,7 @@ def quarter_drag(tau: np.ndarray, at: np.ndarray, centre: tuple[float, float], r
     local, order, edges = faces_by_angle(at, centre)
     chord = 2.0 * radius * np.sin(0.5 * np.diff(edges))
     fx = -tau[order, 0] * chord * scale
+    fy = -tau[order, 1] * chord * scale
     local = local[order]
     side = side_of(local, radius, radius)
     out = {}
@@ -367,8 +370,10 @@ def quarter_drag(tau: np.ndarray, at: np.ndarray, centre: tuple[float, float], r
         axis = 0 if name in ("top", "bottom") else 1
         along = np.zeros(bins)
         np.add.at(along, bin_along(local[on, axis], radius, bins), fx[on])
-        out[name] = {"cd_viscous": float(fx[on].sum()), "along": list(along)}
+        out[name] = {"cd_viscous": float(fx[on].sum()), "cl_viscous": float(fy[on].sum()),
+                     "along": list(along)}
     out["all"] = float(fx.sum())
+    out["all_cl_viscous"] = float(fy.sum())
     return out
 
 
@@ -386,6 +391,7 @@ def surface_pressure(p: np.ndarray, at: np.ndarray, centre: tuple[float, float],
     rel = referenced_profile(cp)
     return {"angle_deg": list(bin_centres_deg()), "cp": list(cp), "cp_minus_front": list(rel),
             "quarter_cd_pressure": quarter_pressure_drag(rel),
+            "quarter_cl_pressure": quarter_pressure_lift(rel),
             "note": "time-mean p on the cylinder's faces (pMean), on 1/2 U^2; angle about the centre, "
                     "0 the rear"}
 
@@ -419,6 +425,8 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
         window = forces["t"] >= start
         sides["forces_function_object"] = float(np.mean(forces["fx_v"][window]) * scale)
         sides["forces_function_object_pressure"] = float(np.mean(forces["fx_p"][window]) * scale)
+        sides["forces_function_object_cl"] = float(np.mean(forces["fy_v"][window]) * scale)
+        sides["forces_function_object_cl_pressure"] = float(np.mean(forces["fy_p"][window]) * scale)
         if (latest_mean / "pMean").is_file():
             sides["surface_pressure"] = surface_pressure(
                 patch_values((latest_mean / "pMean").read_text(), name, read_scalars), at,
@@ -429,12 +437,21 @@ def wall_shear(case: Path, bins: int, json_out: Path | None = None) -> int:
             print(f"  {side:6s} {sides[side]['cd_viscous']:+.4f}")
         print(f"  sum    {sides['all']:+.4f}; the forces function object's mean over the window "
               f"{sides['forces_function_object']:+.4f}")
+        print("  viscous C_L by quarter: "
+              + ", ".join(f"{side} {sides[side]['cl_viscous']:+.4f}" for side in SIDES)
+              + f"; sum {sides['all_cl_viscous']:+.4f} (the forces function object's "
+              f"{sides['forces_function_object_cl']:+.4f})")
         if "surface_pressure" in sides:
             q = sides["surface_pressure"]["quarter_cd_pressure"]
             print("  pressure C_D by quarter from the surface pressure referred to the front stagnation "
                   "value: " + ", ".join(f"{side} {q[side]:+.4f}" for side in SIDES)
                   + f"; all {q['all']:+.4f} (the forces function object's "
                   f"{sides['forces_function_object_pressure']:+.4f})")
+            q = sides["surface_pressure"]["quarter_cl_pressure"]
+            print("  pressure C_L by quarter from the same profile: "
+                  + ", ".join(f"{side} {q[side]:+.4f}" for side in SIDES)
+                  + f"; all {q['all']:+.4f} (the forces function object's "
+                  f"{sides['forces_function_object_cl_pressure']:+.4f})")
         print("\n| x or y / R | top | bottom | front | rear |\n|---|---|---|---|---|")
         edges = np.linspace(-1.0, 1.0, bins + 1)
         for k in range(bins):

@@ -1,15 +1,18 @@
 """Set the SPH's time-mean surface pressure on a circle beside a grid solution's: C_p less its
-front stagnation value by angle, and each quarter's pressure and viscous C_D, from the JSON that
+front stagnation value by angle, and each quarter's pressure and viscous C_D (and C_L, where
+both files have it), from the JSON that
 scripts/body_face_forces.py --json (the SPH) and scripts/openfoam_cylinders.py wall-shear --json
 (OpenFOAM) write.
 
     python scripts/surface_pressure_compare.py SPH.json [SPH2.json ...] --grid FV.json [--grid ...]
                                                [--label NAME ...] [--png FILE] [--json FILE]
+                                               [--no-fold]
 
 The profiles are compared after each is referred to its own front stagnation value (see
 body_face_forces.py: a weakly compressible code's pressure has a level of its own), and folded
 about the axis (the mean of theta and 360 - theta), which averages the small asymmetry of an
-off-centre body; the quarters are not folded.
+off-centre body; the quarters are not folded. --no-fold keeps the whole circle, 0-360 degrees
+(a spinning cylinder's profile is not symmetric: its lift is the difference of the halves).
 """
 from __future__ import annotations
 
@@ -25,8 +28,9 @@ from body_face_forces import SIDES  # noqa: E402
 
 
 def load_profile(path: Path, body: str | None = None) -> dict:
-    """{"angle_deg", "cp_minus_front", "pressure": {side: C_D}, "viscous": {side: C_D}} from
-    either script's JSON (the first body of a grid solution's, or the one named)."""
+    """{"angle_deg", "cp_minus_front", "pressure": {side: C_D}, "viscous": {side: C_D},
+    "lift_pressure", "lift_viscous" (per side C_L, None where the file has none)} from either
+    script's JSON (the first body of a grid solution's, or the one named)."""
     data = json.loads(path.read_text())
     if "sides" in data:   # body_face_forces.py
         sides = data["sides"]
@@ -46,7 +50,15 @@ def load_profile(path: Path, body: str | None = None) -> dict:
                          f"({profile.get('status', 'run without it')})")
     return {"kind": kind, "angle_deg": np.array(profile["angle_deg"]),
             "cp_minus_front": np.array(profile["cp_minus_front"]),
-            "pressure": profile["quarter_cd_pressure"], "viscous": viscous}
+            "pressure": profile["quarter_cd_pressure"], "viscous": viscous,
+            "lift_pressure": profile.get("quarter_cl_pressure"),
+            "lift_viscous": ({s: sides[s]["cl_viscous"] for s in SIDES}
+                             if all("cl_viscous" in sides[s] for s in SIDES) else None)}
+
+
+def unfolded(profile: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The whole circle's angles and profile, as stored."""
+    return profile["angle_deg"], profile["cp_minus_front"]
 
 
 def folded(profile: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -65,6 +77,7 @@ def main(argv=None) -> int:
     parser.add_argument("--png", type=Path, default=None)
     parser.add_argument("--title", default="")
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--no-fold", action="store_true", help="the whole circle, not folded about the axis")
     args = parser.parse_args(argv)
     paths = list(args.sph) + list(args.grid)
     try:
@@ -75,10 +88,12 @@ def main(argv=None) -> int:
     default_labels = [p["kind"] + f" ({path.stem})" for p, path in zip(profiles, paths)]
     labels = args.label + default_labels[len(args.label):]
     reference = profiles[-1]   # the finest grid solution given last
-    print("C_p less its front stagnation value, folded about the axis (theta 0 the rear, 180 the front)\n")
+    shape = unfolded if args.no_fold else folded
+    how = "the whole circle" if args.no_fold else "folded about the axis"
+    print(f"C_p less its front stagnation value, {how} (theta 0 the rear, 180 the front)\n")
     print("| theta (deg) | " + " | ".join(labels) + " |\n|---|" + "---|" * len(labels))
-    angle, _ = folded(reference)
-    columns = [folded(p)[1] for p in profiles]
+    angle, _ = shape(reference)
+    columns = [shape(p)[1] for p in profiles]
     for k in range(0, len(angle), 2):
         print(f"| {angle[k]:.1f} | " + " | ".join(f"{c[k]:+.3f}" for c in columns) + " |")
     print("\nPressure C_D by quarter from the referred profile (and the viscous C_D by quarter)\n")
@@ -89,12 +104,25 @@ def main(argv=None) -> int:
             values = [p[part][side] if side in p[part] else sum(p[part].values()) for p in profiles]
             print(f"| {part} {side} | " + " | ".join(f"{v:+.4f}" for v in values) + " | "
                   + " | ".join(f"{v - values[-1]:+.4f}" for v in values[:-1]) + " |")
+    lifts = all(p["lift_pressure"] is not None and p["lift_viscous"] is not None for p in profiles)
+    if lifts:
+        print("\nPressure C_L by quarter from the referred profile (and the viscous C_L by quarter)\n")
+        print("| quarter | " + " | ".join(labels) + " | " + " | ".join(f"{lab} − last" for lab in labels[:-1])
+              + " |\n|---|" + "---|" * (2 * len(labels) - 1))
+        for part in ("lift_pressure", "lift_viscous"):
+            for side in SIDES + ("all",):
+                values = [p[part][side] if side in p[part] else sum(p[part].values()) for p in profiles]
+                print(f"| {part.replace('lift_', '')} {side} | " + " | ".join(f"{v:+.4f}" for v in values)
+                      + " | " + " | ".join(f"{v - values[-1]:+.4f}" for v in values[:-1]) + " |")
     if args.json is not None:
         args.json.write_text(json.dumps({
             "files": [str(p) for p in paths], "labels": labels, "angle_deg": list(angle),
             "cp_minus_front_folded": {lab: list(c) for lab, c in zip(labels, columns)},
             "quarter_cd_pressure": {lab: p["pressure"] for lab, p in zip(labels, profiles)},
-            "quarter_cd_viscous": {lab: p["viscous"] for lab, p in zip(labels, profiles)}}, indent=1))
+            "quarter_cd_viscous": {lab: p["viscous"] for lab, p in zip(labels, profiles)},
+            **({"quarter_cl_pressure": {lab: p["lift_pressure"] for lab, p in zip(labels, profiles)},
+                "quarter_cl_viscous": {lab: p["lift_viscous"] for lab, p in zip(labels, profiles)}}
+               if lifts else {}), "folded": not args.no_fold}, indent=1))
     if args.png is not None:
         import matplotlib
         matplotlib.use("Agg")
@@ -104,7 +132,7 @@ def main(argv=None) -> int:
             ax.plot(angle, c, "-" if "OpenFOAM" in lab else "o-", ms=3, label=lab)
         ax.set_xlabel("angle from the rear stagnation point (deg)")
         ax.set_ylabel("C_p − C_p(front)")
-        ax.set_xlim(0, 180)
+        ax.set_xlim(0, 360 if args.no_fold else 180)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         if args.title:

@@ -299,6 +299,13 @@ def test_the_openfoam_cylinders_wall_shear_is_split_by_quarter_from_the_face_cho
     top = of.quarter_drag(upper, at, centre, radius, scale=1.0, bins=10)
     assert top["bottom"]["cd_viscous"] == 0.0 and top["top"]["cd_viscous"] == pytest.approx(total / 4)
     assert top["front"]["along"][:5] == [0.0] * 5 and top["front"]["cd_viscous"] == pytest.approx(total / 8)
+    assert out["all_cl_viscous"] == 0.0
+    # a traction +1 in y on every face is each quarter's quarter of the chords as viscous lift
+    lift = np.zeros((n, 3))
+    lift[:, 1] = -1.0
+    sideways = of.quarter_drag(lift, at, centre, radius, scale=1.0, bins=10)
+    assert sideways["all_cl_viscous"] == pytest.approx(total, rel=1e-9) and sideways["all"] == 0.0
+    assert sideways["top"]["cl_viscous"] == pytest.approx(total / 4, rel=1e-9)
     with pytest.raises(ValueError, match="do not tile"):
         of.quarter_drag(tau[1:], at[1:], centre, radius, scale=1.0, bins=10)
 
@@ -355,10 +362,19 @@ def test_the_surface_pressure_profile_gives_each_quarter_its_pressure_drag():
         for side in ("top", "bottom"):
             assert q[side] == pytest.approx(-0.5 * (np.pi / 4 - 0.5), abs=2e-3)
         assert q["all"] == pytest.approx(-np.pi / 2, rel=2e-3)
+        assert out["quarter_cl_pressure"]["all"] == pytest.approx(0.0, abs=1e-3)   # symmetric: no lift
         if level == 0.0:
             unlevelled = q
         else:
             assert q == pytest.approx(unlevelled, abs=1e-9)
+    # C_p = sin(theta) (higher on the top): a pressure lift of -pi/2, from the top and bottom
+    # quarters -(pi/4 + 1/2)/2 each and the front and rear -(pi/4 - 1/2)/2 each
+    lifted = of.surface_pressure(np.sin(mid), at, centre, cp_scale=1.0)["quarter_cl_pressure"]
+    assert lifted["all"] == pytest.approx(-np.pi / 2, rel=2e-3)
+    for side, sign in (("top", 1), ("bottom", 1), ("front", -1), ("rear", -1)):
+        assert lifted[side] == pytest.approx(-0.5 * (np.pi / 4 + sign * 0.5), abs=3e-3)
+    assert faces.quarter_pressure_drag(np.sin(np.radians(faces.bin_centres_deg())))["all"] == \
+        pytest.approx(0.0, abs=1e-12)
     # the particle side bins a point by its angle about the centre, 0 the rear (+x)
     local = np.array([[1.0, 0.01], [-1.0, 0.01], [-1.0, -0.01], [0.0, 1.0]])
     assert faces.angle_bin(local).tolist() == [0, 35, 36, 18]
@@ -472,6 +488,21 @@ def test_surface_pressure_compare_reads_both_scripts_and_folds_about_the_axis(tm
     first, last = out["labels"]
     assert out["quarter_cd_pressure"][first]["front"] - out["quarter_cd_pressure"][last]["front"] == \
         pytest.approx(0.25)
+    assert "quarter_cl_pressure" not in out and out["folded"]   # neither file has the lift's parts
+    lift = faces.quarter_pressure_lift(rel)
+    with_lift = {s: {**sides[s], "cl_viscous": 0.01} for s in faces.SIDES}
+    (tmp_path / "sph_l.json").write_text(json.dumps(
+        {"sides": {**with_lift, "surface_pressure": {**profile, "quarter_cl_pressure": lift}}}))
+    (tmp_path / "fv_l.json").write_text(json.dumps({"cells_around": 96, "bodies": {"body": {
+        **{s: {**with_lift[s], "cl_viscous": 0.02} for s in faces.SIDES},
+        "surface_pressure": {**profile, "quarter_cl_pressure": lift}}}}))
+    assert compare.main([str(tmp_path / "sph_l.json"), "--grid", str(tmp_path / "fv_l.json"), "--no-fold",
+                         "--json", str(tmp_path / "out_l.json")]) == 0
+    text = capsys.readouterr().out
+    assert "| viscous all | +0.0400 | +0.0800 | -0.0400 |" in text and "the whole circle" in text
+    out = json.loads((tmp_path / "out_l.json").read_text())
+    assert not out["folded"] and len(out["angle_deg"]) == 72
+    assert out["quarter_cl_pressure"][out["labels"][0]]["all"] == pytest.approx(-0.05 * np.pi, rel=1e-3)
     (tmp_path / "bare.json").write_text(json.dumps({"sides": {**sides}}))
     assert compare.main([str(tmp_path / "bare.json"), "--grid", str(tmp_path / "fv.json")]) == 2
     assert "no surface pressure profile" in capsys.readouterr().err
