@@ -199,6 +199,15 @@ def run_tool(cmd: list[str], case: Path, log: str, prog: str) -> None:
         raise SystemExit(f"{prog}: {cmd[0]} failed (exit {rc}); see {case / log}")
 
 
+def run_solver(case: Path, prog: str) -> None:
+    """pimpleFoam on case (its output in case/pimpleFoam.log); a failure, or a run whose pressure
+    solution broke down (broken_pressure), exits with one line."""
+    run_tool(["pimpleFoam"], case, "pimpleFoam.log", prog)
+    problem = broken_pressure(case)
+    if problem:
+        raise SystemExit(f"{prog}: error: {problem}")
+
+
 def cell_centres_text(case: Path, time: str, prog: str) -> str:
     """The ASCII field C (cell centres, and face centres on each patch) that postProcess -func
     writeCellCentres writes at ``time``; the files it writes are removed again."""
@@ -249,9 +258,49 @@ def binned_integral(edges: np.ndarray, values: np.ndarray, bin_edges: np.ndarray
     return out
 
 
+# The median initial residual of the pressure solves over a run's last steps above which its
+# solution is taken as broken. A converging PISO step starts its first pressure solve from the
+# last step's field, so the residual is small: 1e-7 to 1e-5 in a steady wake, about 1e-3 in
+# saturated shedding (the project's cases, 2026-12-25); an instability that grows until every
+# step's pressure differs from the last gives 0.5 (the wide domain at 144 cells around, from
+# t = 1.4 s, with a negative drag).
+PRESSURE_RESIDUAL_LIMIT = 0.1
+_TIME_OR_P = re.compile(r"^Time = ([-+0-9.eE]+)|Solving for p, Initial residual = ([-+0-9.eE]+)", re.M)
+
+
+def broken_pressure(case: Path, last: int = 400) -> str | None:
+    """Why case's pimpleFoam run is not a solution, or None: the median initial residual of its
+    last ``last`` pressure solves over PRESSURE_RESIDUAL_LIMIT, and the time from which every
+    residual stayed over it. None where there is no log (a force history made by hand)."""
+    log = case / "pimpleFoam.log"
+    if not log.exists():
+        return None
+    times, residuals, now = [], [], 0.0
+    for t, r in _TIME_OR_P.findall(log.read_text(errors="replace")):
+        if t:
+            now = float(t)
+        else:
+            times.append(now)
+            residuals.append(float(r))
+    if not residuals:
+        return None
+    median = float(np.median(residuals[-last:]))
+    if median <= PRESSURE_RESIDUAL_LIMIT:
+        return None
+    below = [i for i, r in enumerate(residuals) if r <= PRESSURE_RESIDUAL_LIMIT]
+    since = times[below[-1] + 1] if below else times[0]
+    return (f"{case}: the pressure solution broke down (median initial residual {median:.2g} over the "
+            f"last {min(last, len(residuals))} pressure solves, above {PRESSURE_RESIDUAL_LIMIT} from "
+            f"t = {since:.3g} s); its forces are not a solution")
+
+
 def load_forces(case: Path, function: str = "forces") -> dict:
     """time, F_x, F_y, and their pressure and viscous parts, from every restart's force.dat of
-    the `forces` function object named ``function``."""
+    the `forces` function object named ``function``; ValueError where the run's pressure
+    solution broke down (broken_pressure)."""
+    problem = broken_pressure(case)
+    if problem:
+        raise ValueError(problem)
     rows = []
     for path in sorted((case / "postProcessing" / function).glob("*/force*.dat"),
                        key=lambda p: float(p.parent.name)):

@@ -62,8 +62,8 @@ from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, binned_integ
                            control_dict,
                            face_edges, geometric_ratio, header, laminar_fluid, latest_wall_shear_mean,
                            load_forces, patch_face_centres, patch_values, period_coefficients, read_scalars,
-                           richardson_levels, run_tool, steady_coefficients, vector_list, wall_shear_mean,
-                           write_levels_json)
+                           richardson_levels, run_solver, run_tool, steady_coefficients, vector_list,
+                           wall_shear_mean, write_levels_json)
 
 PROG = "openfoam_cylinders"
 BASE_N = 96                 # cells around a circle in the base mesh
@@ -315,7 +315,7 @@ def run(scene_path: Path, overrides: dict, case: Path, n_around: int, t_end: flo
         run_tool(["blockMesh"], case, "blockMesh.log", PROG)
         run_tool(["checkMesh"], case, "checkMesh.log", PROG)
         write_fields(case, channel, *centres(case, PROG))
-    run_tool(["pimpleFoam"], case, "pimpleFoam.log", PROG)
+    run_solver(case, PROG)
 
 
 def coefficients(case: Path, start: float) -> dict:

@@ -42,8 +42,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, binned_integral, centres,  # noqa: E402
                            control_dict, face_edges, geometric_ratio, header, laminar_fluid,
                            latest_wall_shear_mean, load_forces, patch_face_centres, patch_values,
-                           period_coefficients, richardson_levels, run_tool, vector_list, wall_shear_mean,
-                           write_levels_json)
+                           period_coefficients, richardson_levels, run_solver, run_tool, vector_list,
+                           wall_shear_mean, write_levels_json)
 
 PROG = "openfoam_square_channel"
 
@@ -176,7 +176,7 @@ def run(case: Path, n: int, re_: float, t_end: float, family: str = "A",
         run_tool(["blockMesh"], case, "blockMesh.log", PROG)
         run_tool(["checkMesh"], case, "checkMesh.log", PROG)
         write_fields(case, *centres(case, PROG))
-    run_tool(["pimpleFoam"], case, "pimpleFoam.log", PROG)
+    run_solver(case, PROG)
 
 
 def coefficients(case: Path, start: float) -> dict:
@@ -192,7 +192,11 @@ def summarise(cases: list[Path], start: float, json_out: Path | None = None) -> 
     if missing:
         print(f"openfoam_square_channel: error: not a case folder: {', '.join(missing)}", file=sys.stderr)
         return 2
-    rows = sorted((coefficients(c, start) for c in cases), key=lambda r: r.get("cells_per_side", 0))
+    try:
+        rows = sorted((coefficients(c, start) for c in cases), key=lambda r: r.get("cells_per_side", 0))
+    except ValueError as exc:
+        print(f"openfoam_square_channel: error: {exc}", file=sys.stderr)
+        return 2
     print(f"Averages over whole lift periods after t = {start:g} D/U_max.\n")
     print("| cells per side | window (D/U_max) | periods | C_D | pressure | viscous | C_L amplitude | St | "
           "C_D on mean U | St on mean U |")

@@ -277,6 +277,42 @@ def test_the_openfoam_cylinders_coefficients_are_per_body(tmp_path):
     assert down["st"] == pytest.approx(0.16, rel=1e-4) and down["window"][0] >= 22.5
 
 
+def _write_pimple_log(case: Path, residuals: list[tuple[float, float]]) -> None:
+    """A pimpleFoam.log with one step per (time, initial residual of its pressure solves)."""
+    lines = []
+    for t, r in residuals:
+        lines += [f"Time = {t}", "", "PIMPLE: iteration 1",
+                  "smoothSolver:  Solving for Ux, Initial residual = 0.0003, Final residual = 8e-09, No Iterations 8",
+                  f"GAMG:  Solving for p, Initial residual = {r}, Final residual = 1e-06, No Iterations 9",
+                  f"GAMG:  Solving for p, Initial residual = {0.8 * r}, Final residual = 8e-07, No Iterations 29"]
+    (case / "pimpleFoam.log").write_text("\n".join(lines) + "\n")
+
+
+def test_a_grid_run_whose_pressure_solution_broke_down_is_refused_in_one_line(tmp_path, capsys):
+    """A shedding run's pressure solves start near 1e-3; a run whose every step's pressure differs
+    from the last (0.5) is no solution: broken_pressure names the time it broke from, and
+    summarise refuses the case with one line and exit 2 instead of tabulating its forces."""
+    of = _script("openfoam_cylinders")
+    case = tmp_path / "case"
+    t = np.arange(0.0, 40.0, 0.002)
+    _write_force_dat(case / "postProcessing" / "forces_body" / "0", t, 0.7 + 0 * t, 0.1 * np.sin(2.4 * t))
+    channel = {"u": 1.0, "d": 0.25, "yc": 2.0, "bodies": [{"name": "body", "x": 1.5}]}
+    (case / "case.json").write_text(json.dumps({"cells_around": 144, "channel": channel}))
+    start_up = [(0.01 * k, 1.0 if k == 0 else 0.02) for k in range(200)]
+    _write_pimple_log(case, start_up + [(2.0 + 0.01 * k, 1e-3) for k in range(500)])
+    broken_pressure = _script("openfoam_case").broken_pressure
+    assert broken_pressure(case) is None
+    assert of.summarise([case], start=22.5) == 0
+    _write_pimple_log(case, start_up + [(2.0 + 0.01 * k, 0.002 * 1.05 ** k) for k in range(100)]
+                      + [(3.0 + 0.01 * k, 0.55) for k in range(500)])
+    problem = broken_pressure(case)
+    assert problem is not None and "from t = 2.8" in problem
+    capsys.readouterr()
+    assert of.summarise([case], start=22.5) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "pressure solution broke down" in err
+
+
 def test_the_openfoam_cylinders_wall_shear_is_split_by_quarter_from_the_face_chords():
     """quarter_drag: faces centred at mid-angle on a circle, tiling it from the O-grid's -135
     degree corner; a uniform traction gives each quarter a quarter of sum(chords) and the bins
