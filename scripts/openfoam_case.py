@@ -135,22 +135,32 @@ interpolationSchemes { default linear; }
 snGradSchemes { default corrected; }
 """
 
-FV_SOLUTION = header("dictionary", "fvSolution") + """solvers
-{
-    p { solver GAMG; smoother GaussSeidel; tolerance 1e-6; relTol 0.01; }
-    pFinal { solver GAMG; smoother GaussSeidel; tolerance 1e-6; relTol 0; }
-    "(U|UFinal)" { solver smoothSolver; smoother symGaussSeidel; tolerance 1e-8; relTol 0; }
-}
+def fv_solution(non_orthogonal_correctors: int = 0) -> str:
+    """system/fvSolution: GAMG for p, PISO with two pressure correctors and this many
+    non-orthogonal correctors per pressure solve. The O-grids of openfoam_cylinders reach 42-44
+    degrees of non-orthogonality at their block corners; without a corrector there, two of the
+    wide domain's levels (Re 20 at 96 cells around from the first step, Re 40 at 144 from t =
+    1.3 s) drove a pressure spike into the wall cell at the -135 degree corner and never
+    converged (broken_pressure); with one corrector they converge (2026-12-25)."""
+    return header("dictionary", "fvSolution") + f"""solvers
+{{
+    p {{ solver GAMG; smoother GaussSeidel; tolerance 1e-6; relTol 0.01; }}
+    pFinal {{ solver GAMG; smoother GaussSeidel; tolerance 1e-6; relTol 0; }}
+    "(U|UFinal)" {{ solver smoothSolver; smoother symGaussSeidel; tolerance 1e-8; relTol 0; }}
+}}
 PIMPLE
-{
+{{
     momentumPredictor yes;
     nOuterCorrectors 1;
     nCorrectors 2;
-    nNonOrthogonalCorrectors 0;
+    nNonOrthogonalCorrectors {non_orthogonal_correctors};
     pRefCell 0;
     pRefValue 0;
-}
+}}
 """
+
+
+FV_SOLUTION = fv_solution(0)   # rectangular meshes (openfoam_square_channel): nothing to correct
 
 
 def laminar_fluid(case: Path, nu: float) -> None:

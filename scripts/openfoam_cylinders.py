@@ -58,9 +58,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from body_face_forces import (ANGLE_BIN_DEG, SIDES, bin_along, bin_centres_deg,  # noqa: E402
                               quarter_pressure_drag, quarter_pressure_lift, referenced_profile, side_of)
-from openfoam_case import (FV_SCHEMES, FV_SOLUTION, averaged_since, binned_integral, centres,  # noqa: E402
-                           control_dict,
-                           face_edges, geometric_ratio, header, laminar_fluid, latest_wall_shear_mean,
+from openfoam_case import (FV_SCHEMES, averaged_since, binned_integral, centres,  # noqa: E402
+                           control_dict, face_edges, fv_solution, geometric_ratio, header, laminar_fluid,
+                           latest_wall_shear_mean,
                            load_forces, patch_face_centres, patch_values, period_coefficients, read_scalars,
                            richardson_levels, run_solver, run_tool, steady_coefficients, vector_list,
                            wall_shear_mean, write_levels_json)
@@ -283,8 +283,12 @@ def write_fields(case: Path, channel: dict, cells: np.ndarray, inlet: np.ndarray
         + cylinders_p + "    frontAndBack { type empty; }\n}\n")
 
 
+NON_ORTHOGONAL_CORRECTORS = 1   # the O-grid's corners (openfoam_case.fv_solution); 0 until 2026-12-25
+
+
 def run(scene_path: Path, overrides: dict, case: Path, n_around: int, t_end: float | None,
-        wall_shear_from: float | None = None) -> None:
+        wall_shear_from: float | None = None,
+        non_orthogonal_correctors: int = NON_ORTHOGONAL_CORRECTORS) -> None:
     from taichi_sph.scene import SceneError, load_scene
     try:
         scene = load_scene(scene_path, overrides)
@@ -306,10 +310,11 @@ def run(scene_path: Path, overrides: dict, case: Path, n_around: int, t_end: flo
         control_dict(t_end, dt, forces, write_interval=10.0 * channel["d"] / channel["u"],
                      extra="" if wall_shear_from is None else wall_shear_mean(patches, wall_shear_from)))
     (case / "system" / "fvSchemes").write_text(FV_SCHEMES)
-    (case / "system" / "fvSolution").write_text(FV_SOLUTION)
+    (case / "system" / "fvSolution").write_text(fv_solution(non_orthogonal_correctors))
     laminar_fluid(case, channel["nu"])
     (case / "case.json").write_text(json.dumps({"scene": str(scene_path), "overrides": overrides,
                                                 "cells_around": n_around, "t_end": t_end,
+                                                "non_orthogonal_correctors": non_orthogonal_correctors,
                                                 "channel": channel}, indent=1))
     if fresh:
         run_tool(["blockMesh"], case, "blockMesh.log", PROG)
@@ -514,6 +519,8 @@ def main(argv=None) -> int:
     r.add_argument("--t-end", type=float, default=None, help="end time [s] (default 150 D / U)")
     r.add_argument("--wall-shear-from", type=float, default=None,
                    help="also average the wall shear stress on the cylinders from this time (for wall-shear)")
+    r.add_argument("--non-orthogonal-correctors", type=int, default=NON_ORTHOGONAL_CORRECTORS,
+                   help="per pressure solve (default %(default)s; the references before 2026-12-25 used 0)")
     w = sub.add_parser("wall-shear")
     w.add_argument("case", type=Path)
     w.add_argument("--bins", type=int, default=10, help="bins along each quarter")
@@ -532,7 +539,10 @@ def main(argv=None) -> int:
             overrides = parse_overrides(args.overrides)
         except SceneError as exc:
             parser.error(str(exc))
-        run(args.scene, overrides, args.out, args.cells_around, args.t_end, args.wall_shear_from)
+        if args.non_orthogonal_correctors < 0:
+            parser.error("--non-orthogonal-correctors must be at least 0")
+        run(args.scene, overrides, args.out, args.cells_around, args.t_end, args.wall_shear_from,
+            args.non_orthogonal_correctors)
         return 0
     if args.command == "wall-shear":
         if args.bins < 1:

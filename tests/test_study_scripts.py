@@ -282,9 +282,11 @@ def _write_pimple_log(case: Path, residuals: list[tuple[float, float]]) -> None:
     lines = []
     for t, r in residuals:
         lines += [f"Time = {t}", "", "PIMPLE: iteration 1",
-                  "smoothSolver:  Solving for Ux, Initial residual = 0.0003, Final residual = 8e-09, No Iterations 8",
+                  "smoothSolver:  Solving for Ux, Initial residual = 0.0003, Final residual = 8e-09, "
+                  "No Iterations 8",
                   f"GAMG:  Solving for p, Initial residual = {r}, Final residual = 1e-06, No Iterations 9",
-                  f"GAMG:  Solving for p, Initial residual = {0.8 * r}, Final residual = 8e-07, No Iterations 29"]
+                  f"GAMG:  Solving for p, Initial residual = {0.8 * r}, Final residual = 8e-07, "
+                  "No Iterations 29"]
     (case / "pimpleFoam.log").write_text("\n".join(lines) + "\n")
 
 
@@ -926,3 +928,15 @@ def test_spin_up_study_orders_and_refuses_a_spacing_that_does_not_fit(capsys):
     rows = [{"d_over_dp": d, "particles": 1, "steps": 1, "wall_s": 0.0, "shell_lag": [0.0] * study.SHELLS,
              "angular_momentum_ratio": 1.0 - deficit} for d, deficit in ((8, 0.04), (16, 0.02))]
     assert "observed order 1.00" in study.markdown(rows, 0.5, 0.5)
+
+
+def test_the_grid_solver_settings_carry_the_non_orthogonal_correctors_asked_for():
+    """fv_solution(n) writes n non-orthogonal correctors into a balanced dictionary; the cylinders'
+    O-grids get one by default (without it two wide-domain levels never converged), the square
+    channel's rectangular meshes none."""
+    case = _script("openfoam_case")
+    for n in (0, 1, 2):
+        text = case.fv_solution(n)
+        assert f"nNonOrthogonalCorrectors {n};" in text and text.count("{") == text.count("}")
+    assert "nNonOrthogonalCorrectors 0;" in case.FV_SOLUTION
+    assert _script("openfoam_cylinders").NON_ORTHOGONAL_CORRECTORS == 1
