@@ -329,16 +329,27 @@ def load_forces(case: Path, function: str = "forces") -> dict:
             "fy_p": a[:, 5], "fy_v": a[:, 6]}
 
 
+# Half peak-to-peak C_L below which a grid solution's lift is steady: a steady wake's lift on the
+# wide domain's levels is 0.0002-0.0004 of round-off, whose crossings gave St 0.14-18; the weakest
+# shedding lift the references hold is the tandem pair's upstream cylinder's, 0.008.
+STEADY_LIFT_AMPLITUDE = 1e-3
+
+
 def period_coefficients(forces: dict, start: float, force_scale: float, time_scale: float) -> dict:
     """Mean C_D and mean C_L (each with its pressure and viscous parts), the C_L amplitude (half peak to
     peak) and St, over the whole lift periods after ``start``; C = force_scale F, St =
     time_scale / period (force_scale = 1 / (1/2 rho U^2 D depth), time_scale = D / U). The periods
     run between the lift's interpolated up-crossings of its mean; St's halves are the first and
     second half of them (a drifting St shows as two different numbers). A dict with a `status`
-    instead when fewer than three up-crossings follow ``start``."""
+    instead when fewer than three up-crossings follow ``start``, or when the lift is steady (its
+    half peak-to-peak under STEADY_LIFT_AMPLITUDE)."""
     t, cl = forces["t"], force_scale * forces["fy"]
     sel = t >= start
     ts, cls = t[sel], cl[sel] - np.mean(cl[sel])
+    amplitude = 0.5 * float(np.ptp(cls)) if len(cls) else 0.0
+    if amplitude < STEADY_LIFT_AMPLITUDE:
+        return {"status": f"steady lift after t = {start:g} (C_L amplitude {amplitude:.1g}, under "
+                          f"{STEADY_LIFT_AMPLITUDE:g})"}
     ups = np.nonzero((cls[:-1] < 0) & (cls[1:] >= 0))[0]
     if len(ups) < 3:
         return {"status": f"fewer than three lift periods after t = {start:g}"}

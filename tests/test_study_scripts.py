@@ -254,14 +254,16 @@ def test_the_openfoam_cylinders_mesh_refines_every_block_alike():
 def test_the_openfoam_cylinders_coefficients_are_per_body(tmp_path):
     """coefficients(): each body's own force history on U and D (rho = 1, unit depth): a shedding
     body's C_D, mean C_L, C_L amplitude and St over whole periods; a body whose lift does not
-    oscillate gets its plain means and no St."""
+    oscillate, or only at round-off's level, gets its plain means and no St."""
     of = _script("openfoam_cylinders")
     d, u = 0.25, 1.0
     q = 0.5 * u ** 2 * d
     f = 0.16 * u / d
     t = np.arange(0.0, 40.0, 0.002)
     folder = tmp_path / "postProcessing"
-    _write_force_dat(folder / "forces_upstream" / "0", t, 1.1 * q + 0 * t, -0.05 * q + 0 * t)
+    # the upstream lift oscillates at round-off's level only (C_L amplitude 1e-4): steady, no St
+    _write_force_dat(folder / "forces_upstream" / "0", t, 1.1 * q + 0 * t,
+                     q * (-0.05 + 1e-4 * np.sin(6 * np.pi * t)))
     _write_force_dat(folder / "forces_downstream" / "0", t, q * (0.1 + 0.02 * np.sin(4 * np.pi * f * t)),
                      q * (0.3 + 0.4 * np.sin(2 * np.pi * f * t)), pressure_share=0.6)
     bodies = [{"name": "upstream", "x": 1.5}, {"name": "downstream", "x": 2.25}]
@@ -269,7 +271,8 @@ def test_the_openfoam_cylinders_coefficients_are_per_body(tmp_path):
     (tmp_path / "case.json").write_text(json.dumps({"cells_around": 96, "channel": channel}))
     c = of.coefficients(tmp_path, start=22.5)
     up, down = c["bodies"]["upstream"], c["bodies"]["downstream"]
-    assert up["cd"] == pytest.approx(1.1) and up["cl_mean"] == pytest.approx(-0.05) and up["st"] is None
+    assert up["cd"] == pytest.approx(1.1) and up["cl_mean"] == pytest.approx(-0.05, abs=1e-5)
+    assert up["st"] is None and "steady lift" in up["note"]
     assert down["cd"] == pytest.approx(0.1, rel=1e-3)
     assert down["cd_pressure"] == pytest.approx(0.06, rel=1e-3)
     assert down["cl_mean"] == pytest.approx(0.3, abs=2e-3)
