@@ -83,9 +83,9 @@ def quarter_pressure_lift(cp: np.ndarray) -> dict:
 def _quarter_pressure_force(cp: np.ndarray, lift: bool) -> dict:
     angle = bin_centres_deg()
     centres, step = np.radians(angle), np.radians(ANGLE_BIN_DEG)
-    lo, hi = centres - 0.5 * step, centres + 0.5 * step
+    bin_lo, bin_hi = centres - 0.5 * step, centres + 0.5 * step
     # the exact integral of cos (drag) or sin (lift) over each bin, C_p constant in it
-    weight = (np.cos(lo) - np.cos(hi)) if lift else (np.sin(hi) - np.sin(lo))
+    weight = (np.cos(bin_lo) - np.cos(bin_hi)) if lift else (np.sin(bin_hi) - np.sin(bin_lo))
     share = -0.5 * cp * weight
     out = {}
     for side, (lo, hi) in QUARTER_DEG.items():

@@ -10,6 +10,7 @@ per unit depth.
 """
 from __future__ import annotations
 
+import functools
 import os
 import re
 import subprocess
@@ -281,10 +282,19 @@ _TIME_OR_P = re.compile(r"^Time = ([-+0-9.eE]+)|Solving for p, Initial residual 
 def broken_pressure(case: Path, last: int = 400) -> str | None:
     """Why case's pimpleFoam run is not a solution, or None: the median initial residual of its
     last ``last`` pressure solves over PRESSURE_RESIDUAL_LIMIT, and the time from which every
-    residual stayed over it. None where there is no log (a force history made by hand)."""
+    residual stayed over it. None where there is no log (a force history made by hand). The log
+    (tens of MB) is read once per version of it, though every body's forces ask (load_forces)."""
     log = case / "pimpleFoam.log"
     if not log.exists():
         return None
+    stat = log.stat()
+    return _broken_pressure(log, stat.st_mtime_ns, stat.st_size, last)
+
+
+@functools.lru_cache(maxsize=8)
+def _broken_pressure(log: Path, mtime_ns: int, size: int, last: int) -> str | None:
+    """broken_pressure of one version of the log (its modification time and size key the cache)."""
+    case = log.parent
     times, residuals, now = [], [], 0.0
     for t, r in _TIME_OR_P.findall(log.read_text(errors="replace")):
         if t:

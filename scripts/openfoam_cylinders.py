@@ -60,8 +60,8 @@ from body_face_forces import (ANGLE_BIN_DEG, SIDES, bin_along, bin_centres_deg, 
                               quarter_pressure_drag, quarter_pressure_lift, referenced_profile, side_of)
 from openfoam_case import (FV_SCHEMES, averaged_since, binned_integral, centres,  # noqa: E402
                            control_dict, face_edges, fv_solution, geometric_ratio, header, laminar_fluid,
-                           latest_wall_shear_mean,
-                           load_forces, patch_face_centres, patch_values, period_coefficients, read_scalars,
+                           latest_wall_shear_mean, load_forces, patch_face_centres, patch_values,
+                           period_coefficients, read_scalars,
                            richardson_levels, run_solver, run_tool, steady_coefficients, vector_list,
                            wall_shear_mean, write_levels_json)
 

@@ -61,6 +61,19 @@ def unfolded(profile: dict) -> tuple[np.ndarray, np.ndarray]:
     return profile["angle_deg"], profile["cp_minus_front"]
 
 
+def print_quarters(title: str, labels: list[str], profiles: list[dict], parts) -> None:
+    """A Markdown table of each quarter's coefficient per file and its difference from the last
+    file's; ``parts`` holds (row name, the profiles' key, whether to add the quarters' sum)."""
+    print(f"\n{title}\n")
+    print("| quarter | " + " | ".join(labels) + " | " + " | ".join(f"{lab} − last" for lab in labels[:-1])
+          + " |\n|---|" + "---|" * (2 * len(labels) - 1))
+    for name, key, with_sum in parts:
+        for side in SIDES + (("all",) if with_sum else ()):
+            values = [p[key][side] if side in p[key] else sum(p[key].values()) for p in profiles]
+            print(f"| {name} {side} | " + " | ".join(f"{v:+.4f}" for v in values) + " | "
+                  + " | ".join(f"{v - values[-1]:+.4f}" for v in values[:-1]) + " |")
+
+
 def folded(profile: dict) -> tuple[np.ndarray, np.ndarray]:
     """The angles 0-180 and the mean of the profile at theta and 360 - theta (bins mirror one
     another: bin k and bin 71 - k)."""
@@ -96,24 +109,13 @@ def main(argv=None) -> int:
     columns = [shape(p)[1] for p in profiles]
     for k in range(0, len(angle), 2):
         print(f"| {angle[k]:.1f} | " + " | ".join(f"{c[k]:+.3f}" for c in columns) + " |")
-    print("\nPressure C_D by quarter from the referred profile (and the viscous C_D by quarter)\n")
-    print("| quarter | " + " | ".join(labels) + " | " + " | ".join(f"{lab} − last" for lab in labels[:-1])
-          + " |\n|---|" + "---|" * (2 * len(labels) - 1))
-    for part in ("pressure", "viscous"):
-        for side in SIDES + (("all",) if part == "pressure" else ()):
-            values = [p[part][side] if side in p[part] else sum(p[part].values()) for p in profiles]
-            print(f"| {part} {side} | " + " | ".join(f"{v:+.4f}" for v in values) + " | "
-                  + " | ".join(f"{v - values[-1]:+.4f}" for v in values[:-1]) + " |")
+    print_quarters("Pressure C_D by quarter from the referred profile (and the viscous C_D by quarter)",
+                   labels, profiles, (("pressure", "pressure", True), ("viscous", "viscous", False)))
     lifts = all(p["lift_pressure"] is not None and p["lift_viscous"] is not None for p in profiles)
     if lifts:
-        print("\nPressure C_L by quarter from the referred profile (and the viscous C_L by quarter)\n")
-        print("| quarter | " + " | ".join(labels) + " | " + " | ".join(f"{lab} − last" for lab in labels[:-1])
-              + " |\n|---|" + "---|" * (2 * len(labels) - 1))
-        for part in ("lift_pressure", "lift_viscous"):
-            for side in SIDES + ("all",):
-                values = [p[part][side] if side in p[part] else sum(p[part].values()) for p in profiles]
-                print(f"| {part.replace('lift_', '')} {side} | " + " | ".join(f"{v:+.4f}" for v in values)
-                      + " | " + " | ".join(f"{v - values[-1]:+.4f}" for v in values[:-1]) + " |")
+        print_quarters("Pressure C_L by quarter from the referred profile (and the viscous C_L by quarter)",
+                       labels, profiles,
+                       (("pressure", "lift_pressure", True), ("viscous", "lift_viscous", True)))
     if args.json is not None:
         args.json.write_text(json.dumps({
             "files": [str(p) for p in paths], "labels": labels, "angle_deg": list(angle),
